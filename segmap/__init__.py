@@ -1,0 +1,6 @@
+"""segmap: topological maps from occupancy grids by clearance mean-shift."""
+
+from .errors import SegmapError
+from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+
+__all__ = ["SegmapError", "OccupancyGrid", "FREE", "OCCUPIED", "UNKNOWN"]

@@ -1,0 +1,45 @@
+"""The ``segmap`` command: a click group whose subcommands live one per module
+in this package. Each module exposes ``command``; this file only gathers them
+and turns :class:`~segmap.errors.SegmapError` into one line and exit code 2."""
+
+import functools
+import importlib
+import pkgutil
+import sys
+
+import click
+
+from ..errors import SegmapError
+
+EXIT_BAD_INPUT = 2
+
+
+def reports_errors(func):
+    """Decorate a command body: a SegmapError becomes one stderr line and exit 2."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except SegmapError as error:
+            click.echo(f"segmap: error: {error}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+
+    return wrapper
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="segmap")
+def main():
+    """Turn occupancy-grid maps into regions, a topological graph and safe paths."""
+
+
+def _register_commands():
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        main.add_command(module.command)
+
+
+_register_commands()
