@@ -1,0 +1,138 @@
+"""The public entry point: ``segment(grid, params)`` returning one :class:`Segmentation`."""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from .clearance import WorkingGrid, build_working_grid
+from .grid import FREE, UNKNOWN, OccupancyGrid
+from .meanshift import MeanShift, run_mean_shift
+from .params import Params
+from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
+                      merge_small_regions)
+
+
+@dataclass(eq=False)
+class Segmentation:
+    """Everything one segmentation produced.
+
+    Attributes
+    ----------
+    grid : OccupancyGrid
+        The map that was segmented (cropped, if it was loaded cropped).
+    params : Params
+    working : WorkingGrid
+        Obstacles, clearance D~ and safe area on the working grid.
+    mean_shift : MeanShift
+        Successors (convergence paths), densities and basins on the working grid.
+    labels : ndarray of int32, shape grid.shape
+        0 = no region, k = region k, at the map's resolution.
+    basin_labels : ndarray of int32, shape grid.shape
+        The mean-shift basin of each map cell, -1 for none.
+    region_of_basin : ndarray of int32, shape (n_basins,)
+        Region id of each basin, 0 where the basin was dropped.
+    regions : list of Region
+    distance_m : ndarray of float64, shape grid.shape
+        Distance of each passable map cell to the nearest obstacle, metres.
+    timings : dict
+        Seconds per stage.
+    """
+
+    grid: OccupancyGrid
+    params: Params
+    working: WorkingGrid
+    mean_shift: MeanShift
+    labels: np.ndarray
+    basin_labels: np.ndarray
+    region_of_basin: np.ndarray
+    regions: list
+    distance_m: np.ndarray
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def n_regions(self):
+        return len(self.regions)
+
+    @property
+    def passable(self):
+        """Map cells a path may use: free, and unknown ones when unknown counts as free."""
+        return passable_cells(self.grid, self.params)
+
+    def labels_in_image_frame(self):
+        """``labels`` placed back into the original (uncropped) image."""
+        return self.grid.uncrop(self.labels, fill=0)
+
+    def stats(self):
+        """Counts worth reporting alongside the regions."""
+        return {**self.mean_shift.stats, "regions": self.n_regions,
+                "labelled_cells": int((self.labels > 0).sum()),
+                "working_factor": self.working.factor,
+                "working_resolution": self.working.resolution}
+
+
+def passable_cells(grid, params):
+    if params.unknown == "free":
+        return grid.cells != np.uint8(1)
+    return grid.cells == FREE
+
+
+def segment(grid, params=None):
+    """Segment an occupancy grid into regions by clearance mean-shift.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    params : Params, optional
+        Defaults to ``Params()``.
+
+    Returns
+    -------
+    Segmentation
+    """
+    params = params or Params()
+    timings = {}
+    clock = time.perf_counter()
+
+    def lap(name):
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
+
+    working = build_working_grid(grid, params)
+    lap("clearance")
+    mean_shift = run_mean_shift(working, params)
+    lap("mean_shift")
+
+    passable = passable_cells(grid, params)
+    basin_labels = basin_image(working, mean_shift.basin_of_cell, passable)
+    if params.fill:
+        fill_free_space(basin_labels, passable)
+    lap("fill")
+
+    n_basins = mean_shift.n_basins
+    cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
+    pairs, counts = label_adjacency(basin_labels)
+    partition = Partition(n_basins)
+    merge_small_regions(partition, cell_counts, pairs, counts,
+                        params.min_region_area / grid.resolution ** 2)
+    lap("merge")
+
+    distance_m = distance_to_obstacles(passable) * grid.resolution
+    labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
+                                                     partition, distance_m)
+    lap("regions")
+    timings["total"] = sum(timings.values())
+    return Segmentation(grid=grid, params=params, working=working, mean_shift=mean_shift,
+                        labels=labels, basin_labels=basin_labels,
+                        region_of_basin=region_of_basin, regions=regions,
+                        distance_m=distance_m, timings=timings)
+
+
+def distance_to_obstacles(passable):
+    """Euclidean distance in cells from each passable cell to the nearest other cell,
+    the map's border counting as an obstacle."""
+    padded = np.pad(passable, 1, constant_values=False)
+    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1]

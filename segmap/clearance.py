@@ -1,0 +1,147 @@
+"""Stage 1: the working grid, the clearance D~ and the safe area (paper Sec. 3.1).
+
+D~ = 1 - (C * G): C is 1 on obstacle cells, G a normalised Gaussian of
+standard deviation sigma truncated where it holds 99 % of its energy, and
+outside the map counts as obstacle. The paper allows a down-sampled D~; here
+the coarse grid is built so that both of its failure modes are avoided:
+
+* the coarse *obstacle* mask pools "any obstacle pixel makes the coarse cell
+  an obstacle", so walls of one pixel still separate rooms;
+* the coarse *clearance* is the Gaussian of the coarse *fraction* of obstacle
+  pixels, not of the pooled mask, so isolated noise pixels stay as faint in
+  D~ as the Gaussian makes them at full resolution.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from .grid import OCCUPIED, UNKNOWN
+
+#: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
+#: energy: 1 - exp(-r^2 / 2) = 0.99.
+GAUSSIAN_TRUNCATE = math.sqrt(-2.0 * math.log(0.01))
+
+
+@dataclass(frozen=True, eq=False)
+class WorkingGrid:
+    """The grid the mean-shift runs on.
+
+    Attributes
+    ----------
+    factor : int
+        Map cells per working cell along each axis.
+    resolution : float
+        Working cell size in metres (``factor`` times the map's).
+    obstacle : ndarray of bool, shape (Hc, Wc)
+        Coarse cells holding at least one obstacle pixel (or lying partly
+        outside the map).
+    clearance : ndarray of float64, shape (Hc, Wc)
+        D~ in [0, 1]: 1 far from every obstacle.
+    safe : ndarray of bool, shape (Hc, Wc)
+        Obstacle-free cells with D~ above the safe threshold.
+    map_shape : tuple of int
+        Shape of the full-resolution grid this was built from.
+    """
+
+    factor: int
+    resolution: float
+    obstacle: np.ndarray
+    clearance: np.ndarray
+    safe: np.ndarray
+    map_shape: tuple
+
+    @property
+    def shape(self):
+        return self.safe.shape
+
+    def cell_centres(self, flat_index):
+        """Full-resolution fractional ``(row, col)`` of working cells' centres."""
+        rows, cols = np.divmod(np.asarray(flat_index, dtype=np.int64), self.shape[1])
+        half = (self.factor - 1) / 2.0
+        return rows * self.factor + half, cols * self.factor + half
+
+
+def obstacle_mask(grid, unknown="occupied", despeckle_area=0.0):
+    """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
+
+    Occupied 8-connected components of at most ``despeckle_area`` m^2 are
+    left out (scan noise); unknown cells are never left out.
+    """
+    occupied = grid.cells == OCCUPIED
+    if despeckle_area > 0:
+        occupied = remove_small_components(occupied, despeckle_area / grid.resolution ** 2)
+    if unknown == "occupied":
+        return occupied | (grid.cells == UNKNOWN)
+    return occupied
+
+
+def remove_small_components(mask, max_cells):
+    """``mask`` without its 8-connected components of at most ``max_cells`` cells."""
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return mask
+    sizes = np.bincount(labels.ravel())
+    small = sizes <= max_cells
+    small[0] = False
+    return mask & ~small[labels]
+
+
+def working_factor(map_resolution, working_resolution):
+    """Whole number of map cells per working cell (at least 1: never up-sampled)."""
+    if working_resolution is None:
+        return 1
+    return max(1, int(round(working_resolution / map_resolution)))
+
+
+def _pad_to_blocks(mask, factor, value):
+    height, width = mask.shape
+    pad_h, pad_w = (-height) % factor, (-width) % factor
+    if pad_h or pad_w:
+        mask = np.pad(mask, ((0, pad_h), (0, pad_w)), constant_values=value)
+    return mask.reshape(mask.shape[0] // factor, factor, mask.shape[1] // factor, factor)
+
+
+def pool_any(mask, factor):
+    """Coarse cells that hold any True pixel; the padding beyond the map counts as True."""
+    if factor == 1:
+        return mask.copy()
+    return _pad_to_blocks(mask, factor, True).any(axis=(1, 3))
+
+
+def pool_fraction(mask, factor):
+    """Fraction of True pixels per coarse cell; the padding counts as True."""
+    if factor == 1:
+        return mask.astype(np.float64)
+    blocks = _pad_to_blocks(mask, factor, True)
+    return blocks.sum(axis=(1, 3), dtype=np.float64) / (factor * factor)
+
+
+def clearance(obstacle_fraction, sigma_cells):
+    """D~ = 1 - (C * G), outside the grid counted as obstacle (paper eq. 2).
+
+    Parameters
+    ----------
+    obstacle_fraction : ndarray
+        C, 1 on obstacles (fractions allowed for pooled cells).
+    sigma_cells : float
+        Standard deviation of G in cells.
+    """
+    smoothed = ndimage.gaussian_filter(np.asarray(obstacle_fraction, dtype=np.float64),
+                                       sigma=sigma_cells, mode="constant", cval=1.0,
+                                       truncate=GAUSSIAN_TRUNCATE)
+    return np.clip(1.0 - smoothed, 0.0, 1.0)
+
+
+def build_working_grid(grid, params):
+    """Obstacles, clearance and safe area on the working grid for ``params``."""
+    factor = working_factor(grid.resolution, params.working_resolution)
+    resolution = grid.resolution * factor
+    obstacles = obstacle_mask(grid, params.unknown, params.despeckle_area)
+    coarse_obstacle = pool_any(obstacles, factor)
+    d_tilde = clearance(pool_fraction(obstacles, factor), params.sigma / resolution)
+    safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)
+    return WorkingGrid(factor=factor, resolution=resolution, obstacle=coarse_obstacle,
+                       clearance=d_tilde, safe=safe, map_shape=grid.shape)

@@ -1,0 +1,421 @@
+"""Numba kernels of the constrained, clearance-weighted mean-shift (paper Sec. 3.2-3.3).
+
+Every kernel takes plain arrays over the working grid, flattened in raster
+order (index = row * width + col). The mean-shift is discrete: a cell's shift
+goes to the cell nearest the kernel centroid, so each safe cell has exactly one
+successor ``next_cell[i]`` and the chains of successors are the convergence
+paths. That makes the per-cell work independent (parallel, and identical
+whatever the thread count) and the paths free to record.
+
+With the Epanechnikov profile, g = -k' is constant on the unit disc, so a
+shift is the weighted centroid of the samples within the bandwidth. Row-wise
+prefix sums of the weights give each disc sum in O(bandwidth) instead of
+O(bandwidth^2).
+"""
+
+import numpy as np
+from numba import njit, prange
+
+#: ``next_cell`` value of a cell that is not safe.
+NOT_SAFE = -1
+#: ``next_cell`` value of a safe cell that cannot move without crossing an
+#: obstacle at any bandwidth (the paper's isolated cell, discarded).
+ISOLATED = -2
+#: ``root`` value of a cell whose chain is longer than ``max_iterations``.
+NOT_CONVERGED = -3
+
+# The eight unit steps, counter-clockwise from +col; index d and d +/- 1 are neighbours.
+STEP_ROWS = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
+STEP_COLS = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
+
+
+@njit(cache=True, parallel=True)
+def row_prefix_sums(weight):
+    """Prefix sums along each row of w, w*col and w*col^2 (shape (H, W + 1))."""
+    height, width = weight.shape
+    pw = np.zeros((height, width + 1))
+    pwc = np.zeros((height, width + 1))
+    pwcc = np.zeros((height, width + 1))
+    for r in prange(height):
+        sw = 0.0
+        swc = 0.0
+        swcc = 0.0
+        for c in range(width):
+            w = weight[r, c]
+            sw += w
+            swc += w * c
+            swcc += w * c * c
+            pw[r, c + 1] = sw
+            pwc[r, c + 1] = swc
+            pwcc[r, c + 1] = swcc
+    return pw, pwc, pwcc
+
+
+@njit(cache=True)
+def _disc_moments(pw, pwc, halfwidths, radius, r, c):
+    height = pw.shape[0]
+    width = pw.shape[1] - 1
+    sw = 0.0
+    swr = 0.0
+    swc = 0.0
+    for dr in range(-radius, radius + 1):
+        rr = r + dr
+        if rr < 0 or rr >= height:
+            continue
+        h = halfwidths[radius, abs(dr)]
+        c0 = max(c - h, 0)
+        c1 = min(c + h + 1, width)
+        if c1 <= c0:
+            continue
+        row_w = pw[rr, c1] - pw[rr, c0]
+        sw += row_w
+        swr += rr * row_w
+        swc += pwc[rr, c1] - pwc[rr, c0]
+    return sw, swr, swc
+
+
+@njit(cache=True)
+def _literal_centroid(clearance, safe, radius, r, c):
+    # Paper eq. (6): the clearance scales the coordinates inside the kernel's
+    # argument; with the Epanechnikov g constant, the centroid is the plain mean
+    # of the samples whose scaled distance is within the bandwidth. Samples are
+    # sought within the spatial disc of the same radius (a full scan would be
+    # quadratic in the map size).
+    height, width = safe.shape
+    dp = clearance[r, c]
+    n = 0.0
+    sr = 0.0
+    sc = 0.0
+    limit = radius * radius
+    for rr in range(max(r - radius, 0), min(r + radius + 1, height)):
+        for cc in range(max(c - radius, 0), min(c + radius + 1, width)):
+            if not safe[rr, cc]:
+                continue
+            if (rr - r) * (rr - r) + (cc - c) * (cc - c) > limit:
+                continue
+            du = clearance[rr, cc]
+            er = dp * r - du * rr
+            ec = dp * c - du * cc
+            if er * er + ec * ec <= limit:
+                n += 1.0
+                sr += rr
+                sc += cc
+    return n, sr, sc
+
+
+@njit(cache=True)
+def segment_is_clear(safe, r0, c0, r1, c1):
+    """True if the Bresenham segment between two cells crosses only safe cells.
+
+    A diagonal step also needs one of the two cells beside it to be safe, so a
+    segment cannot slip between two obstacle cells that touch at a corner.
+    """
+    height, width = safe.shape
+    dr = abs(r1 - r0)
+    dc = abs(c1 - c0)
+    step_r = 1 if r1 > r0 else -1
+    step_c = 1 if c1 > c0 else -1
+    err = dc - dr
+    r = r0
+    c = c0
+    while True:
+        if r < 0 or r >= height or c < 0 or c >= width or not safe[r, c]:
+            return False
+        if r == r1 and c == c1:
+            return True
+        e2 = 2 * err
+        moved_r = False
+        moved_c = False
+        pr = r
+        pc = c
+        if e2 > -dr:
+            err -= dr
+            c += step_c
+            moved_c = True
+        if e2 < dc:
+            err += dc
+            r += step_r
+            moved_r = True
+        if moved_r and moved_c:
+            if not (safe[pr, c] or safe[r, pc]):
+                return False
+
+
+@njit(cache=True)
+def _direction_index(sr, sc):
+    # Nearest of the eight unit steps to the vector (sr, sc); rows grow downwards.
+    angle = np.arctan2(-sr, sc)
+    d = int(np.floor(angle / (np.pi / 4.0) + 0.5)) % 8
+    return d
+
+
+@njit(cache=True)
+def _next_of(r, c, clearance, safe, pw, pwc, halfwidths, bandwidth, epsilon, literal):
+    height, width = safe.shape
+    here = r * width + c
+    full_r = 0.0
+    full_c = 0.0
+    radius = bandwidth
+    while radius >= 1:
+        if literal:
+            sw, swr, swc = _literal_centroid(clearance, safe, radius, r, c)
+        else:
+            sw, swr, swc = _disc_moments(pw, pwc, halfwidths, radius, r, c)
+        mr = swr / sw
+        mc = swc / sw
+        sr = mr - r
+        sc = mc - c
+        norm = np.sqrt(sr * sr + sc * sc)
+        if radius == bandwidth:
+            full_r = sr
+            full_c = sc
+            if norm < epsilon:
+                return here
+        elif norm < epsilon:
+            # Converged only within a reduced disc: not a mode (that would
+            # leave spurious modes along walls); step towards the full target.
+            break
+        tr = int(np.floor(mr + 0.5))
+        tc = int(np.floor(mc + 0.5))
+        if tr == r and tc == c:
+            # A shift shorter than half a cell still has a direction: take one
+            # step along it, so slopes too gentle for rounding are still climbed.
+            d = _direction_index(sr, sc)
+            tr = r + STEP_ROWS[d]
+            tc = c + STEP_COLS[d]
+        if segment_is_clear(safe, r, c, tr, tc):
+            return tr * width + tc
+        radius -= 1
+    # Every reduced bandwidth was blocked: one step towards the full-bandwidth
+    # centroid, or beside it, if any is free; otherwise the cell is isolated.
+    d = _direction_index(full_r, full_c)
+    for turn in (0, 1, -1):
+        k = (d + turn) % 8
+        tr = r + STEP_ROWS[k]
+        tc = c + STEP_COLS[k]
+        if segment_is_clear(safe, r, c, tr, tc):
+            return tr * width + tc
+    return ISOLATED
+
+
+@njit(cache=True, parallel=True)
+def mean_shift_successors(clearance, safe, bandwidth, epsilon, literal):
+    """Successor of every working cell under one constrained mean-shift step.
+
+    Parameters
+    ----------
+    clearance : ndarray of float64, shape (H, W)
+        D~, the sample weights.
+    safe : ndarray of bool, shape (H, W)
+        The samples, and the cells a shift may cross.
+    bandwidth : int
+        Kernel radius b in cells.
+    epsilon : float
+        Convergence threshold in cells.
+    literal : bool
+        Use the paper's eq. (6) instead of the standard weighted mean-shift.
+
+    Returns
+    -------
+    next_cell : ndarray of int64, shape (H * W,)
+        Flat index of each cell's successor; itself for a mode, ``NOT_SAFE``
+        or ``ISOLATED``.
+    """
+    height, width = safe.shape
+    weight = np.where(safe, clearance, 0.0)
+    pw, pwc, _ = row_prefix_sums(weight)
+    halfwidths = _halfwidth_table(bandwidth)
+    next_cell = np.full(height * width, NOT_SAFE, dtype=np.int64)
+    for i in prange(height * width):
+        r = i // width
+        c = i - r * width
+        if safe[r, c]:
+            next_cell[i] = _next_of(r, c, clearance, safe, pw, pwc, halfwidths,
+                                    bandwidth, epsilon, literal)
+    return next_cell
+
+
+@njit(cache=True)
+def _halfwidth_table(radius):
+    table = np.zeros((radius + 1, radius + 1), dtype=np.int64)
+    for r in range(radius + 1):
+        for dr in range(r + 1):
+            table[r, dr] = int(np.floor(np.sqrt(r * r - dr * dr) + 1e-9))
+    return table
+
+
+@njit(cache=True, parallel=True)
+def kernel_density(clearance, safe, bandwidth):
+    """Clearance-weighted Epanechnikov density of every safe cell (eq. 3 with weights).
+
+    f(p) = sum over safe u with |u - p| <= b of D~(u) (1 - |u - p|^2 / b^2),
+    unnormalised; 0 on cells that are not safe.
+    """
+    height, width = safe.shape
+    weight = np.where(safe, clearance, 0.0)
+    pw, pwc, pwcc = row_prefix_sums(weight)
+    halfwidths = _halfwidth_table(bandwidth)
+    b2 = float(bandwidth * bandwidth)
+    density = np.zeros(height * width)
+    for i in prange(height * width):
+        r = i // width
+        c = i - r * width
+        if not safe[r, c]:
+            continue
+        total = 0.0
+        for dr in range(-bandwidth, bandwidth + 1):
+            rr = r + dr
+            if rr < 0 or rr >= height:
+                continue
+            h = halfwidths[bandwidth, abs(dr)]
+            c0 = max(c - h, 0)
+            c1 = min(c + h + 1, width)
+            if c1 <= c0:
+                continue
+            sw = pw[rr, c1] - pw[rr, c0]
+            swc = pwc[rr, c1] - pwc[rr, c0]
+            swcc = pwcc[rr, c1] - pwcc[rr, c0]
+            spread = swcc - 2.0 * c * swc + c * c * sw
+            total += sw * (1.0 - dr * dr / b2) - spread / b2
+        density[i] = total
+    return density
+
+
+@njit(cache=True)
+def resolve_chains(next_cell, density, max_iterations):
+    """Follow every chain of successors to its end.
+
+    A chain ends at a mode (a cell that is its own successor), at an isolated
+    cell, or in a cycle; a cycle's cell of highest density becomes its mode
+    (its successor is set to itself, in place). Chains longer than
+    ``max_iterations`` steps are cut: their cells get ``NOT_CONVERGED``.
+
+    Returns
+    -------
+    root : ndarray of int64
+        Flat index of each cell's mode, or ``NOT_SAFE``, ``ISOLATED``,
+        ``NOT_CONVERGED``.
+    steps : ndarray of int64
+        Number of shifts from each cell to its mode (-1 where there is none).
+    """
+    n = next_cell.shape[0]
+    root = np.full(n, NOT_SAFE, dtype=np.int64)
+    steps = np.full(n, -1, dtype=np.int64)
+    state = np.zeros(n, dtype=np.int8)  # 0 unseen, 1 on the current chain, 2 done
+    chain = np.empty(n, dtype=np.int64)
+    for start in range(n):
+        if next_cell[start] == NOT_SAFE or state[start] == 2:
+            continue
+        top = 0
+        cur = start
+        end_root = NOT_SAFE
+        end_steps = -1
+        while True:
+            if state[cur] == 2:
+                end_root = root[cur]
+                end_steps = steps[cur]
+                break
+            if state[cur] == 1:
+                # A cycle chain[j:top]: its densest cell becomes the mode.
+                j = top - 1
+                while chain[j] != cur:
+                    j -= 1
+                length = top - j
+                best = chain[j]
+                pos = j
+                for k in range(j, top):
+                    cell = chain[k]
+                    if density[cell] > density[best] or (density[cell] == density[best] and cell < best):
+                        best = cell
+                        pos = k
+                next_cell[best] = best
+                for k in range(j, top):
+                    cell = chain[k]
+                    root[cell] = best
+                    steps[cell] = ((pos - k) % length + length) % length
+                    state[cell] = 2
+                end_root = best
+                end_steps = steps[chain[j]]
+                top = j
+                break
+            nxt = next_cell[cur]
+            if nxt == ISOLATED:
+                root[cur] = ISOLATED
+                state[cur] = 2
+                end_root = ISOLATED
+                end_steps = -1
+                break
+            if nxt == cur:
+                root[cur] = cur
+                steps[cur] = 0
+                state[cur] = 2
+                end_root = cur
+                end_steps = 0
+                break
+            state[cur] = 1
+            chain[top] = cur
+            top += 1
+            cur = nxt
+        # Unwind the rest of the chain, last cell first.
+        for k in range(top - 1, -1, -1):
+            cell = chain[k]
+            if end_root < 0:
+                root[cell] = end_root
+                steps[cell] = -1
+            else:
+                end_steps += 1
+                if end_steps > max_iterations:
+                    root[cell] = NOT_CONVERGED
+                    steps[cell] = -1
+                    end_root = NOT_CONVERGED
+                else:
+                    root[cell] = end_root
+                    steps[cell] = end_steps
+            state[cell] = 2
+    return root, steps
+
+
+@njit(cache=True)
+def fuse_modes(modes, density, safe, next_cell, bandwidth):
+    """Fuse modes closer than the bandwidth that see each other (paper Sec. 3.2).
+
+    Modes are visited by decreasing density; each mode still standing absorbs
+    every standing mode closer than ``bandwidth`` cells with a clear segment
+    between them (so a thin wall between two modes keeps them apart). An
+    absorbed mode's successor becomes the absorbing one, which extends the
+    convergence paths across the fusion.
+
+    Returns
+    -------
+    parent : ndarray of int64
+        For each entry of ``modes``, the flat index of the mode it fused into
+        (itself if it stands).
+    """
+    height, width = safe.shape
+    m = modes.shape[0]
+    slot = np.full(height * width, -1, dtype=np.int64)
+    for k in range(m):
+        slot[modes[k]] = k
+    order = np.argsort(-density[modes], kind="mergesort")
+    status = np.zeros(m, dtype=np.int8)  # 0 standing, 1 kept, 2 absorbed
+    parent = modes.copy()
+    limit = bandwidth * bandwidth
+    for idx in range(m):
+        k = order[idx]
+        if status[k] == 2:
+            continue
+        status[k] = 1
+        r = modes[k] // width
+        c = modes[k] - r * width
+        for rr in range(max(r - bandwidth, 0), min(r + bandwidth + 1, height)):
+            for cc in range(max(c - bandwidth, 0), min(c + bandwidth + 1, width)):
+                q = slot[rr * width + cc]
+                if q < 0 or status[q] != 0:
+                    continue
+                if (rr - r) * (rr - r) + (cc - c) * (cc - c) >= limit:
+                    continue
+                if segment_is_clear(safe, rr, cc, r, c):
+                    status[q] = 2
+                    parent[q] = modes[k]
+                    next_cell[modes[q]] = modes[k]
+    return parent

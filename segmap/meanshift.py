@@ -1,0 +1,108 @@
+"""Stage 2: the constrained, clearance-weighted mean-shift and its modes (paper Sec. 3.2-3.3).
+
+Each safe cell takes one discrete shift (see :mod:`segmap.kernels.meanshift`);
+following the shifts from a cell gives its convergence path, ending at a mode.
+Modes closer than the bandwidth that see each other are fused into the
+densest. The cells that end at one standing mode form a *basin*: the paper's
+region. Later stages may join basins into larger regions, but a basin is
+always one piece of safe space whose cells all converge to its mode.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, NOT_SAFE, fuse_modes,
+                                kernel_density, mean_shift_successors, resolve_chains)
+
+
+@dataclass(frozen=True, eq=False)
+class MeanShift:
+    """The outcome of the mean-shift on a working grid.
+
+    Attributes
+    ----------
+    bandwidth_cells : int
+        The bandwidth b in working cells.
+    next_cell : ndarray of int64, shape (Hc * Wc,)
+        Successor of each working cell (flat index; itself for a mode,
+        negative where there is none). Chains of successors are the
+        convergence paths; a fused mode's successor is the mode it fused into.
+    density : ndarray of float64, shape (Hc * Wc,)
+        Kernel clearance density of each safe cell.
+    steps : ndarray of int64, shape (Hc * Wc,)
+        Shifts from each cell to its basin's mode, -1 where it has none.
+    basin_of_cell : ndarray of int32, shape (Hc * Wc,)
+        Basin index of each working cell, -1 for none.
+    basin_mode : ndarray of int64, shape (n_basins,)
+        Flat index of each basin's mode, in raster order.
+    stats : dict
+        Counts worth reporting (safe cells, isolated, not converged, modes
+        before and after fusion).
+    """
+
+    bandwidth_cells: int
+    next_cell: np.ndarray
+    density: np.ndarray
+    steps: np.ndarray
+    basin_of_cell: np.ndarray
+    basin_mode: np.ndarray
+    stats: dict
+
+    @property
+    def n_basins(self):
+        return int(self.basin_mode.shape[0])
+
+    def convergence_path(self, flat_index):
+        """Working-cell flat indices from ``flat_index`` to its basin's mode."""
+        path = [int(flat_index)]
+        if self.basin_of_cell[flat_index] < 0:
+            return path
+        for _ in range(int(self.steps[flat_index])):
+            path.append(int(self.next_cell[path[-1]]))
+        return path
+
+
+def bandwidth_in_cells(bandwidth, resolution):
+    """The bandwidth in whole working cells, at least 1."""
+    return max(1, int(round(bandwidth / resolution)))
+
+
+def run_mean_shift(working, params):
+    """Run the constrained mean-shift over the safe cells of ``working``."""
+    bandwidth = bandwidth_in_cells(params.bandwidth, working.resolution)
+    epsilon = params.epsilon / working.resolution
+    clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
+    safe = np.ascontiguousarray(working.safe)
+    next_cell = mean_shift_successors(clearance, safe, bandwidth, epsilon,
+                                      params.weighting == "literal")
+    density = kernel_density(clearance, safe, bandwidth)
+    root, steps = resolve_chains(next_cell, density, params.max_iterations)
+
+    modes = np.flatnonzero(root == np.arange(root.shape[0]))
+    parent = fuse_modes(modes, density, safe, next_cell, bandwidth)
+    standing = modes[parent == modes]
+    # Map each cell's mode to the mode it fused into; fused cells take one step more.
+    fused_into = np.arange(root.shape[0], dtype=np.int64)
+    fused_into[modes] = parent
+    converged = root >= 0
+    final_root = np.where(converged, fused_into[np.where(converged, root, 0)], root)
+    absorbed = converged & (fused_into[np.where(converged, root, 0)] != np.where(converged, root, 0))
+    steps = np.where(absorbed, steps + 1, steps)
+
+    basin_index = np.full(root.shape[0], -1, dtype=np.int32)
+    basin_index[standing] = np.arange(standing.shape[0], dtype=np.int32)
+    basin_of_cell = np.where(converged, basin_index[np.where(converged, final_root, 0)], -1)
+    stats = {
+        "safe_cells": int(safe.sum()),
+        "isolated_cells": int((root == ISOLATED).sum()),
+        "not_converged_cells": int((root == NOT_CONVERGED).sum()),
+        "modes_before_fusion": int(modes.shape[0]),
+        "basins": int(standing.shape[0]),
+        "max_steps": int(steps.max()) if steps.size else 0,
+        "bandwidth_cells": bandwidth,
+    }
+    assert not np.any(basin_of_cell[root == NOT_SAFE] >= 0)
+    return MeanShift(bandwidth_cells=bandwidth, next_cell=next_cell, density=density,
+                     steps=steps, basin_of_cell=basin_of_cell.astype(np.int32),
+                     basin_mode=standing.astype(np.int64), stats=stats)

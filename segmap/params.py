@@ -1,0 +1,200 @@
+"""Segmentation parameters: one validated dataclass, in metres.
+
+The paper states sigma and the bandwidth in cells; segmap states every length
+in metres and converts at the working resolution, so the same parameters mean
+the same thing on a 0.02 m map and on a 0.1 m map. Presets live in
+``configs/`` as flat YAML mappings of these field names.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import yaml
+
+from .errors import SegmapError
+
+WEIGHTINGS = ("standard", "literal")
+UNKNOWN_POLICIES = ("occupied", "free")
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of :func:`segmap.segment`.
+
+    Attributes
+    ----------
+    sigma : float
+        Standard deviation of the Gaussian that turns occupancy into clearance
+        D~ = 1 - (C * G), in metres (paper eq. 2). Larger values make only wide
+        open areas count as highly clear.
+    safe_threshold : float
+        t_s in (0, 1): free cells with D~ above it are safe and take part in the
+        mean-shift; the rest are reached only by the fill.
+    bandwidth : float
+        Radius b of the Epanechnikov kernel of the mean-shift, in metres. It
+        sets how far one shift may reach and so the size of the regions.
+    working_resolution : float or None
+        Cell size in metres of the grid the clearance and the mean-shift run
+        on; ``None`` means the map's own. A coarse cell is an obstacle if any
+        map cell in it is, so walls of one pixel survive.
+    epsilon : float
+        A shift shorter than this (metres), at full bandwidth, means the cell
+        has converged.
+    max_iterations : int
+        Upper bound on the number of shifts followed from any cell; a longer
+        chain is cut there (and counted in the result's statistics).
+    min_region_area : float
+        Regions smaller than this (m^2, after the fill) are merged into the
+        neighbour they share the longest border with, or dropped when they
+        touch none (specks of free space in unknown canvas).
+    weighting : {"standard", "literal"}
+        ``standard``: each sample weighted by its clearance in numerator and
+        denominator, distances unscaled (the reading the paper's text
+        describes). ``literal``: the paper's eq. (6), clearance scaling the
+        coordinates inside the kernel's argument; for reproducing the paper.
+    fill : bool
+        Label every free cell connected to a region by a geodesic wavefront
+        from the regions (``True``), or only the safe cells (the paper).
+    unknown : {"occupied", "free"}
+        How unknown cells count: as obstacles (the paper) or as free space.
+    despeckle_area : float
+        Occupied components (8-connected) of at most this area in m^2 are
+        ignored as obstacles, since single-pixel scan noise would otherwise
+        block the straight shifts. 0 keeps every obstacle. They are never
+        labelled.
+    """
+
+    sigma: float = 1.0
+    safe_threshold: float = 0.6
+    bandwidth: float = 1.5
+    working_resolution: float | None = 0.1
+    epsilon: float = 0.001
+    max_iterations: int = 500
+    min_region_area: float = 1.0
+    weighting: str = "standard"
+    fill: bool = True
+    unknown: str = "occupied"
+    despeckle_area: float = 0.0
+
+    def __post_init__(self):
+        _check_positive(self, "sigma")
+        _check_positive(self, "bandwidth")
+        _check_positive(self, "epsilon")
+        if self.working_resolution is not None:
+            _check_positive(self, "working_resolution")
+        _check_number(self, "safe_threshold")
+        if not 0.0 <= self.safe_threshold < 1.0:
+            raise SegmapError(f"safe_threshold must be in [0, 1), got {self.safe_threshold}")
+        _check_number(self, "min_region_area")
+        _check_number(self, "despeckle_area")
+        for name in ("min_region_area", "despeckle_area"):
+            if getattr(self, name) < 0:
+                raise SegmapError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) \
+                or self.max_iterations < 1:
+            raise SegmapError(f"max_iterations must be a whole number >= 1, got {self.max_iterations!r}")
+        if self.weighting not in WEIGHTINGS:
+            raise SegmapError(f"weighting must be one of {', '.join(WEIGHTINGS)}, got {self.weighting!r}")
+        if self.unknown not in UNKNOWN_POLICIES:
+            raise SegmapError(f"unknown must be one of {', '.join(UNKNOWN_POLICIES)}, got {self.unknown!r}")
+        if not isinstance(self.fill, bool):
+            raise SegmapError(f"fill must be true or false, got {self.fill!r}")
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes):
+        return from_mapping({**self.to_dict(), **changes})
+
+
+def _check_number(params, name):
+    value = getattr(params, name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SegmapError(f"{name} must be a finite number, got {value!r}")
+
+
+def _check_positive(params, name):
+    _check_number(params, name)
+    if getattr(params, name) <= 0:
+        raise SegmapError(f"{name} must be > 0, got {getattr(params, name)}")
+
+
+_FIELD_NAMES = tuple(f.name for f in fields(Params))
+_FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
+                 "min_region_area", "despeckle_area"}
+
+
+def _coerce(name, value):
+    # YAML 1.1 reads 5e-2 as a string and 1 as an int; accept both for float fields.
+    if name in _FLOAT_FIELDS and value is not None and not isinstance(value, bool):
+        if isinstance(value, int):
+            return float(value)
+        if isinstance(value, str):
+            try:
+                return float(value)
+            except ValueError:
+                return value
+    return value
+
+
+def from_mapping(mapping, source=None):
+    """Build :class:`Params` from a mapping of field names; unknown keys are an error."""
+    if not isinstance(mapping, dict):
+        raise SegmapError("parameters must be a mapping of names to values", source)
+    unknown = sorted(set(mapping) - set(_FIELD_NAMES))
+    if unknown:
+        raise SegmapError(f"unknown parameter(s): {', '.join(map(str, unknown))} "
+                          f"(known: {', '.join(_FIELD_NAMES)})", source)
+    values = {name: _coerce(name, value) for name, value in mapping.items()}
+    try:
+        return Params(**values)
+    except SegmapError as error:
+        raise SegmapError(error.message, source) from None
+
+
+def load_config(path):
+    """Read a YAML preset into a mapping of parameters (not yet validated)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SegmapError("no such file", path) from None
+    except IsADirectoryError:
+        raise SegmapError("is a directory, expected a YAML file", path) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise SegmapError(f"cannot read: {error}", path) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise SegmapError(f"not valid YAML: {str(error).splitlines()[0]}", path) from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SegmapError("a config must be a mapping of parameter names to values", path)
+    return data
+
+
+def parse_assignment(text):
+    """``key=value`` from ``--set``, the value read as YAML (so 0.5, true, null work)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise SegmapError(f"--set expects key=value, got {text!r}")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+def resolve_params(config=None, assignments=(), base=None):
+    """Parameters from defaults, then a config file, then ``--set`` assignments."""
+    mapping = (base or Params()).to_dict()
+    if config is not None:
+        mapping.update(load_config(config))
+        from_mapping(mapping, config)  # so an error in the file names the file
+    for text in assignments:
+        key, value = parse_assignment(text)
+        mapping[key] = value
+    return from_mapping(mapping)

@@ -1,0 +1,215 @@
+"""Stage 3: from basins on the working grid to labelled regions at the map's resolution.
+
+A basin's working cells hold only free map cells, so its label is copied to
+every map cell inside them. With ``fill`` the remaining free cells take the
+label of the nearest basin through free space (a geodesic wavefront). Basins
+are then grouped into regions: small ones join the neighbour they share the
+longest border with, and isolated specks are dropped.
+"""
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from .kernels.fill import geodesic_fill
+
+
+@dataclass(frozen=True)
+class Region:
+    """One region of a segmentation.
+
+    Attributes
+    ----------
+    id : int
+        Label in ``labels`` (1..n).
+    row, col : float
+        Centre in map cells (fractional image row and column): the mode of
+        the region's densest basin.
+    x, y : float
+        The centre in world metres.
+    area_m2 : float
+        Area of the region's free cells.
+    n_cells : int
+        Number of map cells labelled with ``id``.
+    max_clearance : float
+        Highest D~ over the region's safe cells (0..1, unitless).
+    max_clearance_m : float
+        Largest distance from a cell of the region to the nearest obstacle (metres).
+    basins : tuple of int
+        The mean-shift basins the region is made of.
+    """
+
+    id: int
+    row: float
+    col: float
+    x: float
+    y: float
+    area_m2: float
+    n_cells: int
+    max_clearance: float
+    max_clearance_m: float
+    basins: tuple
+
+    def to_dict(self):
+        return {"id": self.id, "x": self.x, "y": self.y, "row": self.row, "col": self.col,
+                "area_m2": self.area_m2, "n_cells": self.n_cells,
+                "max_clearance": self.max_clearance, "max_clearance_m": self.max_clearance_m,
+                "basins": list(self.basins)}
+
+
+def basin_image(working, basin_of_cell, passable):
+    """Map-resolution basin labels (-1 for none) from the working grid's basins."""
+    coarse = basin_of_cell.reshape(working.shape)
+    factor = working.factor
+    full = coarse if factor == 1 else np.repeat(np.repeat(coarse, factor, axis=0), factor, axis=1)
+    height, width = working.map_shape
+    labels = np.ascontiguousarray(full[:height, :width], dtype=np.int32)
+    labels[~passable] = -1
+    return labels
+
+
+def fill_free_space(labels, passable):
+    """Label every passable cell connected to a labelled one (in place); returns the count."""
+    return int(geodesic_fill(labels, np.ascontiguousarray(passable)))
+
+
+def label_adjacency(labels):
+    """Pairs of labels that are 8-neighbours somewhere, with the number of touching cell pairs.
+
+    Returns
+    -------
+    pairs : ndarray of int64, shape (n, 2)
+        ``(a, b)`` with ``0 <= a < b``; labels below 0 are ignored.
+    counts : ndarray of int64, shape (n,)
+    """
+    keys = []
+    height, width = labels.shape
+    for a, b in ((labels[:, :-1], labels[:, 1:]), (labels[:-1, :], labels[1:, :]),
+                 (labels[:-1, :-1], labels[1:, 1:]), (labels[:-1, 1:], labels[1:, :-1])):
+        touching = (a != b) & (a >= 0) & (b >= 0)
+        lo = np.minimum(a[touching], b[touching]).astype(np.int64)
+        hi = np.maximum(a[touching], b[touching]).astype(np.int64)
+        keys.append(lo * (int(labels.max()) + 1) + hi)
+    keys = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
+    if keys.size == 0:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    unique, counts = np.unique(keys, return_counts=True)
+    base = int(labels.max()) + 1
+    return np.stack([unique // base, unique % base], axis=1), counts
+
+
+class Partition:
+    """Basins grouped into regions (union-find over basin indices)."""
+
+    def __init__(self, n_basins):
+        self.parent = np.arange(n_basins, dtype=np.int64)
+        self.dropped = np.zeros(n_basins, dtype=bool)
+
+    def find(self, basin):
+        root = basin
+        while self.parent[root] != root:
+            root = self.parent[root]
+        while self.parent[basin] != root:
+            self.parent[basin], basin = root, self.parent[basin]
+        return root
+
+    def union(self, keep, other):
+        keep, other = self.find(keep), self.find(other)
+        if keep != other:
+            self.parent[other] = keep
+        return keep
+
+    def roots(self):
+        return np.array([self.find(b) for b in range(self.parent.shape[0])], dtype=np.int64)
+
+
+def merge_small_regions(partition, cell_counts, pairs, counts, min_cells):
+    """Merge regions below ``min_cells`` into the neighbour with the longest shared border.
+
+    Smallest first; a small region with no neighbour is dropped. Basin
+    ``cell_counts`` and the basin adjacency ``pairs``/``counts`` are at map
+    resolution.
+    """
+    if min_cells <= 0 or cell_counts.size == 0:
+        return partition
+    roots = partition.roots()
+    size = np.bincount(roots, weights=cell_counts, minlength=roots.shape[0])
+    border = {int(r): {} for r in np.unique(roots)}
+    for a, b, n in zip(roots[pairs[:, 0]].tolist(), roots[pairs[:, 1]].tolist(), counts.tolist()):
+        if a != b:
+            border[a][b] = border[a].get(b, 0) + n
+            border[b][a] = border[b].get(a, 0) + n
+    heap = [(float(size[r]), r) for r in border if size[r] < min_cells and not partition.dropped[r]]
+    heapq.heapify(heap)
+    while heap:
+        cells, region = heapq.heappop(heap)
+        if region not in border or cells != size[region]:
+            continue  # merged away, or grown since this entry was pushed
+        neighbours = border.pop(region)
+        if not neighbours:
+            partition.dropped[region] = True
+            continue
+        into = min(neighbours, key=lambda r: (-neighbours[r], r))
+        partition.union(into, region)
+        size[into] += size[region]
+        for other, n in neighbours.items():
+            del border[other][region]
+            if other != into:
+                border[into][other] = border[into].get(other, 0) + n
+                border[other][into] = border[other].get(into, 0) + n
+        if size[into] < min_cells:
+            heapq.heappush(heap, (float(size[into]), into))
+    return partition
+
+
+def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m):
+    """Region labels (0 = none, 1..n) and the region table from a basin partition.
+
+    Region ids follow the raster order of the regions' centres, so they do not
+    depend on how the regions were formed.
+    """
+    n_basins = mean_shift.n_basins
+    roots = partition.roots() if n_basins else np.zeros(0, dtype=np.int64)
+    alive_root = np.zeros(n_basins, dtype=bool)
+    if n_basins:
+        alive_root[np.unique(roots)] = True
+        alive_root &= ~partition.dropped
+    # The representative basin of a region is its densest mode.
+    mode_density = mean_shift.density[mean_shift.basin_mode] if n_basins else np.zeros(0)
+    members = {}
+    for basin in range(n_basins):
+        root = roots[basin]
+        if alive_root[root]:
+            members.setdefault(int(root), []).append(basin)
+    representatives = {root: max(group, key=lambda b: (mode_density[b], -b))
+                       for root, group in members.items()}
+    ordered = sorted(members, key=lambda root: mean_shift.basin_mode[representatives[root]])
+    region_of_basin = np.zeros(n_basins + 1, dtype=np.int32)  # index -1 (no basin) -> 0
+    for region_id, root in enumerate(ordered, start=1):
+        region_of_basin[members[root]] = region_id
+    labels = region_of_basin[basin_labels]
+    labels[basin_labels < 0] = 0
+
+    n_regions = len(ordered)
+    index = np.arange(1, n_regions + 1)
+    n_cells = np.bincount(labels.ravel(), minlength=n_regions + 1)
+    max_dist = (ndimage.maximum(distance_m, labels, index) if n_regions else [])
+    coarse_region = region_of_basin[mean_shift.basin_of_cell]
+    coarse_region[mean_shift.basin_of_cell < 0] = 0
+    max_clear = (ndimage.maximum(working.clearance.ravel(), coarse_region, index)
+                 if n_regions else [])
+    regions = []
+    for region_id, root in enumerate(ordered, start=1):
+        mode = mean_shift.basin_mode[representatives[root]]
+        row, col = working.cell_centres(mode)
+        x, y = grid.cell_to_world(row, col)
+        regions.append(Region(
+            id=region_id, row=float(row), col=float(col), x=float(x), y=float(y),
+            area_m2=float(n_cells[region_id] * grid.resolution ** 2),
+            n_cells=int(n_cells[region_id]),
+            max_clearance=float(max_clear[region_id - 1]),
+            max_clearance_m=float(max_dist[region_id - 1]),
+            basins=tuple(int(b) for b in sorted(members[root]))))
+    return labels.astype(np.int32), regions, region_of_basin[:-1] if n_basins else region_of_basin[:0]
