@@ -132,3 +132,80 @@ def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
         patch[disc] = (255, 255, 255)
         patch[ring] = (20, 20, 20)
     return np.round(out).astype(np.uint8)
+
+
+# -- a segmentation's output folder ------------------------------------------
+def segmentation_record(segmentation, include_timings=True):
+    """The content of ``segmentation.json``: parameters, map metadata, regions, timings."""
+    from . import __version__
+
+    grid = segmentation.grid
+    height, width = grid.full_shape
+    record = {
+        "segmap_version": __version__,
+        "map": {
+            "source": grid.source,
+            "width": int(width), "height": int(height),
+            "resolution": grid.resolution,
+            "origin": [float(v) for v in grid.origin],
+            "crop_window": None if grid.window is None else {
+                "row": int(grid.window[0]), "col": int(grid.window[1]),
+                "height": int(grid.shape[0]), "width": int(grid.shape[1])},
+            "frame_id": "map",
+            **{key: value for key, value in grid.meta.items() if _is_plain(value)},
+        },
+        "params": segmentation.params.to_dict(),
+        "stats": segmentation.stats(),
+        "regions": [_region_record(region, grid) for region in segmentation.regions],
+    }
+    if include_timings:
+        record["timings"] = {name: round(seconds, 6) for name, seconds in segmentation.timings.items()}
+    return record
+
+
+def _region_record(region, grid):
+    row0, col0 = grid.offset
+    return {"id": region.id, "x": round(region.x, 6), "y": round(region.y, 6),
+            "row": round(region.row + row0, 3), "col": round(region.col + col0, 3),
+            "area_m2": round(region.area_m2, 6), "n_cells": region.n_cells,
+            "max_clearance": round(region.max_clearance, 6),
+            "max_clearance_m": round(region.max_clearance_m, 6)}
+
+
+def _is_plain(value):
+    return isinstance(value, (str, int, float, bool, type(None))) or (
+        isinstance(value, (list, tuple)) and all(isinstance(v, (str, int, float, bool)) for v in value))
+
+
+#: Extra per-segmentation outputs: callables (segmentation, folder) -> {file name: bytes}.
+#: The graph and path stages register theirs here.
+EXTRA_OUTPUTS = []
+
+
+def render_outputs(segmentation, include_timings=True):
+    """Every output file of a segmentation, as ``{file name: bytes}``, in writing order."""
+    grid = segmentation.grid
+    labels = segmentation.labels_in_image_frame()
+    cells = grid.uncrop(grid.cells, fill=UNKNOWN)
+    row0, col0 = grid.offset
+    centres = [(r.row + row0, r.col + col0) for r in segmentation.regions]
+    files = {
+        "labels.png": labels_png(labels),
+        "regions.png": png_bytes(regions_rgb(labels, cells)),
+        "overlay.png": png_bytes(overlay_rgb(labels, cells, centres)),
+    }
+    for extra in EXTRA_OUTPUTS:
+        files.update(extra(segmentation))
+    # Written last, so its presence means the folder is complete.
+    record = segmentation_record(segmentation, include_timings)
+    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
+    return files
+
+
+def write_segmentation(segmentation, folder, include_timings=True):
+    """Write a segmentation's outputs into ``folder`` (each file atomically)."""
+    folder = Path(folder)
+    files = render_outputs(segmentation, include_timings)
+    for name, data in files.items():
+        write_bytes(folder / name, data)
+    return [folder / name for name in files]

@@ -1,0 +1,53 @@
+"""``segmap segment``: segment maps and write their outputs."""
+
+from pathlib import Path
+
+import click
+
+from ..errors import SegmapError
+from ..params import resolve_params
+from ..pipeline import map_stem, segment_map
+from . import reports_errors
+from ._options import load_options_from, map_loading_options
+
+
+def parameter_options(func):
+    """``-c CONFIG`` and ``--set key=value``, shared by the commands that segment."""
+    func = click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE",
+                        help="Override one parameter (repeatable), e.g. --set bandwidth=2.0.")(func)
+    func = click.option("-c", "--config", type=click.Path(dir_okay=False, path_type=Path),
+                        help="YAML preset of parameters (see configs/).")(func)
+    return func
+
+
+@click.command("segment")
+@click.argument("maps", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder that receives OUT/<stem>/ per map.")
+@parameter_options
+@click.option("--timings/--no-timings", default=True,
+              help="Record per-stage times in segmentation.json (the only part that varies between runs).")
+@map_loading_options
+@click.pass_context
+@reports_errors
+def command(ctx, maps, out, config, assignments, timings, **loading):
+    """Segment MAP... (map.yaml or image files) into regions; writes OUT/<stem>/ per map:
+    labels.png, regions.png, overlay.png, segmentation.json and the graph and path files."""
+    params = resolve_params(config, assignments)
+    load_options = load_options_from(loading)
+    stems = [map_stem(m) for m in maps]
+    clashes = sorted({s for s in stems if stems.count(s) > 1})
+    if clashes:
+        raise SegmapError(f"several maps share the output name {clashes[0]!r}; "
+                          "use segmap batch, which mirrors their folders")
+    failed = 0
+    for map_path, stem in zip(maps, stems):
+        try:
+            summary = segment_map(map_path, out / stem, params, load_options, timings)
+        except SegmapError as error:
+            failed += 1
+            click.echo(f"segmap: error: {error}", err=True)
+            continue
+        click.echo(f"{map_path}: {summary['regions']} regions in {summary['seconds']:.2f} s -> {out / stem}")
+    if failed:
+        ctx.exit(2)
