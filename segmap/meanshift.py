@@ -74,9 +74,9 @@ def run_mean_shift(working, params):
     epsilon = params.epsilon / working.resolution
     clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
     safe = np.ascontiguousarray(working.safe)
-    next_cell = mean_shift_successors(clearance, safe, bandwidth, epsilon,
-                                      params.weighting == "literal")
     density = kernel_density(clearance, safe, bandwidth)
+    next_cell = mean_shift_successors(clearance, density, safe, bandwidth, epsilon,
+                                      params.weighting == "literal")
     root, steps = resolve_chains(next_cell, density, params.max_iterations)
 
     modes = np.flatnonzero(root == np.arange(root.shape[0]))

@@ -76,7 +76,7 @@ class Params:
     weighting: str = "standard"
     fill: bool = True
     unknown: str = "occupied"
-    despeckle_area: float = 0.0
+    despeckle_area: float = 0.01
 
     def __post_init__(self):
         _check_positive(self, "sigma")

@@ -142,6 +142,24 @@ def segment_is_clear(safe, r0, c0, r1, c1):
 
 
 @njit(cache=True)
+def _densest_neighbour(r, c, density, safe):
+    # The 8-neighbour of strictly higher density, if any (ties to the lower index).
+    height, width = safe.shape
+    best = r * width + c
+    best_density = density[best]
+    for k in range(8):
+        rr = r + STEP_ROWS[k]
+        cc = c + STEP_COLS[k]
+        if rr < 0 or rr >= height or cc < 0 or cc >= width:
+            continue
+        j = rr * width + cc
+        if density[j] > best_density and segment_is_clear(safe, r, c, rr, cc):
+            best = j
+            best_density = density[j]
+    return best
+
+
+@njit(cache=True)
 def _direction_index(sr, sc):
     # Nearest of the eight unit steps to the vector (sr, sc); rows grow downwards.
     angle = np.arctan2(-sr, sc)
@@ -150,9 +168,8 @@ def _direction_index(sr, sc):
 
 
 @njit(cache=True)
-def _next_of(r, c, clearance, safe, pw, pwc, halfwidths, bandwidth, epsilon, literal):
+def _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths, bandwidth, epsilon, literal):
     height, width = safe.shape
-    here = r * width + c
     full_r = 0.0
     full_c = 0.0
     radius = bandwidth
@@ -170,7 +187,7 @@ def _next_of(r, c, clearance, safe, pw, pwc, halfwidths, bandwidth, epsilon, lit
             full_r = sr
             full_c = sc
             if norm < epsilon:
-                return here
+                return _densest_neighbour(r, c, density, safe)
         elif norm < epsilon:
             # Converged only within a reduced disc: not a mode (that would
             # leave spurious modes along walls); step towards the full target.
@@ -178,11 +195,11 @@ def _next_of(r, c, clearance, safe, pw, pwc, halfwidths, bandwidth, epsilon, lit
         tr = int(np.floor(mr + 0.5))
         tc = int(np.floor(mc + 0.5))
         if tr == r and tc == c:
-            # A shift shorter than half a cell still has a direction: take one
-            # step along it, so slopes too gentle for rounding are still climbed.
-            d = _direction_index(sr, sc)
-            tr = r + STEP_ROWS[d]
-            tc = c + STEP_COLS[d]
+            if radius == bandwidth:
+                # Converged to within a cell: settle on the densest cell around,
+                # so that every mode is a local maximum of the density.
+                return _densest_neighbour(r, c, density, safe)
+            break
         if segment_is_clear(safe, r, c, tr, tc):
             return tr * width + tc
         radius -= 1
@@ -199,13 +216,16 @@ def _next_of(r, c, clearance, safe, pw, pwc, halfwidths, bandwidth, epsilon, lit
 
 
 @njit(cache=True, parallel=True)
-def mean_shift_successors(clearance, safe, bandwidth, epsilon, literal):
+def mean_shift_successors(clearance, density, safe, bandwidth, epsilon, literal):
     """Successor of every working cell under one constrained mean-shift step.
 
     Parameters
     ----------
     clearance : ndarray of float64, shape (H, W)
         D~, the sample weights.
+    density : ndarray of float64, shape (H * W,)
+        Kernel density of every cell (:func:`kernel_density`), which decides
+        the last step of a shift that converged to within a cell.
     safe : ndarray of bool, shape (H, W)
         The samples, and the cells a shift may cross.
     bandwidth : int
@@ -230,7 +250,7 @@ def mean_shift_successors(clearance, safe, bandwidth, epsilon, literal):
         r = i // width
         c = i - r * width
         if safe[r, c]:
-            next_cell[i] = _next_of(r, c, clearance, safe, pw, pwc, halfwidths,
+            next_cell[i] = _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths,
                                     bandwidth, epsilon, literal)
     return next_cell
 

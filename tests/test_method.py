@@ -1,0 +1,173 @@
+"""Properties of the seed method (issue 3) on synthetic maps built here."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
+
+from segmap.api import segment
+from segmap.errors import SegmapError
+from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from segmap.kernels.meanshift import kernel_density, segment_is_clear
+from segmap.params import Params, resolve_params
+
+from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_border
+
+EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@pytest.fixture(scope="module")
+def office_result():
+    return segment(with_unknown_border(office()), Params())
+
+
+def test_centres_are_local_maxima_of_the_density(office_result):
+    ms, working = office_result.mean_shift, office_result.working
+    density = ms.density.reshape(working.shape)
+    height, width = working.shape
+    for mode in ms.basin_mode:
+        r, c = divmod(int(mode), width)
+        window = density[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2]
+        safe = working.safe[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2]
+        assert density[r, c] >= window[safe].max() - 1e-9
+
+
+def test_every_safe_cell_converges_to_its_basin_mode_along_clear_segments(office_result):
+    ms, working = office_result.mean_shift, office_result.working
+    width = working.shape[1]
+    labelled = np.flatnonzero(ms.basin_of_cell >= 0)
+    assert labelled.size > 0
+    for cell in labelled[::7]:
+        path = ms.convergence_path(cell)
+        assert path[-1] == ms.basin_mode[ms.basin_of_cell[cell]]
+        for a, b in zip(path[:-1], path[1:]):
+            assert segment_is_clear(working.safe, a // width, a % width, b // width, b % width)
+        assert all(ms.basin_of_cell[p] == ms.basin_of_cell[cell] for p in path)
+
+
+def test_each_region_is_one_eight_connected_piece(office_result):
+    labels = office_result.labels
+    for region in office_result.regions:
+        _, pieces = ndimage.label(labels == region.id, structure=EIGHT)
+        assert pieces == 1
+
+
+def test_no_label_on_obstacles_and_fill_reaches_every_connected_free_cell(office_result):
+    grid, labels = office_result.grid, office_result.labels
+    assert not np.any(labels[grid.cells != FREE])
+    components, _ = ndimage.label(grid.cells == FREE, structure=EIGHT)
+    holding = np.unique(components[labels > 0])
+    assert np.all(labels[np.isin(components, holding) & (components > 0)] > 0)
+
+
+def test_safe_only_labelling_without_fill():
+    result = segment(office(), Params(fill=False))
+    assert np.all(result.working.safe.reshape(-1)[result.mean_shift.basin_of_cell >= 0])
+    assert (result.labels > 0).sum() < (segment(office(), Params()).labels > 0).sum()
+
+
+def test_a_one_pixel_wall_keeps_two_rooms_apart():
+    result = segment(two_rooms_thin_wall(), Params())
+    left = np.unique(result.labels[:, :120])
+    right = np.unique(result.labels[:, 121:])
+    assert set(left[left > 0]).isdisjoint(right[right > 0])
+    assert result.n_regions >= 2
+
+
+def test_disconnected_areas_never_share_a_region():
+    grid = rubble(seed=5)
+    result = segment(grid, Params())
+    components, _ = ndimage.label(grid.cells == FREE, structure=EIGHT)
+    for region in result.regions:
+        assert np.unique(components[result.labels == region.id]).size == 1
+
+
+def test_unstructured_map_gives_regions_around_clearance_maxima():
+    result = segment(rubble(), Params())
+    assert result.n_regions >= 3
+    for region in result.regions:
+        # the centre is a clear point of its own region
+        r, c = int(round(region.row)), int(round(region.col))
+        assert result.labels[r, c] == region.id
+        assert result.distance_m[r, c] >= 0.5 * region.max_clearance_m
+
+
+def _changed_fraction(a, b):
+    mask = (a > 0) | (b > 0)
+    table = np.zeros((a.max() + 1, b.max() + 1))
+    np.add.at(table, (a[mask], b[mask]), 1)
+    table[0, :] = 0
+    table[:, 0] = 0
+    rows, cols = linear_sum_assignment(-table)
+    return 1.0 - table[rows, cols].sum() / mask.sum()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_salt_noise_changes_few_labels(seed):
+    clean = office()
+    params = Params()
+    before = segment(clean, params).labels
+    after = segment(salt(clean, 0.005, seed), params).labels
+    assert _changed_fraction(before, after) <= 0.02
+
+
+def test_unknown_counts_as_obstacle_unless_free():
+    grid = with_unknown_border(office(), 10)
+    cells = grid.cells.copy()
+    cells[150:170, 60:200] = UNKNOWN  # an unknown patch inside a room
+    grid = OccupancyGrid(cells, grid.resolution)
+    as_obstacle = segment(grid, Params())
+    as_free = segment(grid, Params(unknown="free"))
+    assert not np.any(as_obstacle.labels[cells == UNKNOWN])
+    assert np.any(as_free.labels[150:170, 60:200] > 0)
+
+
+def test_literal_weighting_runs_and_keeps_the_properties():
+    result = segment(two_rooms_thin_wall(), Params(weighting="literal"))
+    left = np.unique(result.labels[:, :120])
+    right = np.unique(result.labels[:, 121:])
+    assert set(left[left > 0]).isdisjoint(right[right > 0])
+
+
+def test_working_resolution_equal_to_the_map_is_the_paper_grid():
+    result = segment(two_rooms_thin_wall(), Params(working_resolution=None, bandwidth=0.5, sigma=0.5))
+    assert result.working.factor == 1
+    assert result.working.shape == (120, 241)
+
+
+def test_density_kernel_matches_a_direct_sum():
+    rng = np.random.default_rng(1)
+    safe = rng.random((30, 40)) > 0.2
+    clearance = rng.random((30, 40))
+    b = 5
+    fast = kernel_density(clearance, safe, b).reshape(safe.shape)
+    rows, cols = np.mgrid[:30, :40]
+    for r, c in [(0, 0), (10, 17), (29, 39), (15, 3)]:
+        if not safe[r, c]:
+            continue
+        d2 = (rows - r) ** 2 + (cols - c) ** 2
+        inside = safe & (d2 <= b * b)
+        direct = (clearance * (1 - d2 / b ** 2))[inside].sum()
+        assert fast[r, c] == pytest.approx(direct, rel=1e-9)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"sigma": 0}, "sigma"), ({"bandwidth": -1.0}, "bandwidth"),
+    ({"safe_threshold": 1.5}, "safe_threshold"), ({"weighting": "odd"}, "weighting"),
+    ({"unknown": "maybe"}, "unknown"), ({"max_iterations": 0}, "max_iterations"),
+    ({"sigma": float("nan")}, "sigma"), ({"fill": "yes"}, "fill"),
+    ({"min_region_area": -2.0}, "min_region_area"), ({"nonsense": 1}, "unknown parameter"),
+])
+def test_invalid_parameters_are_clean_errors(changes, message):
+    with pytest.raises(SegmapError, match=message):
+        Params().replace(**changes)
+
+
+def test_config_and_set_compose(tmp_path):
+    config = tmp_path / "c.yaml"
+    config.write_text("sigma: 2.0\nbandwidth: 5e-1\n")
+    params = resolve_params(config, ["bandwidth=3", "fill=false"])
+    assert params.sigma == 2.0 and params.bandwidth == 3.0 and params.fill is False
+    config.write_text("- not a mapping\n")
+    with pytest.raises(SegmapError, match="mapping"):
+        resolve_params(config)
