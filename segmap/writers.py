@@ -21,6 +21,8 @@ def atomic_path(path):
     os.close(fd)
     try:
         yield Path(tmp)
+        # mkstemp makes the file private; give it the mode a plain open() would.
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -28,6 +30,12 @@ def atomic_path(path):
         except FileNotFoundError:
             pass
         raise
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_bytes(path, data):
@@ -147,10 +155,11 @@ def segmentation_record(segmentation, include_timings=True):
             "source": grid.source,
             "width": int(width), "height": int(height),
             "resolution": grid.resolution,
-            "origin": [float(v) for v in grid.origin],
+            "origin": [round(float(v), 9) for v in image_origin(grid)],
             "crop_window": None if grid.window is None else {
                 "row": int(grid.window[0]), "col": int(grid.window[1]),
-                "height": int(grid.shape[0]), "width": int(grid.shape[1])},
+                "height": int(grid.shape[0]), "width": int(grid.shape[1]),
+                "origin": [round(float(v), 9) for v in grid.origin]},
             "frame_id": "map",
             **{key: value for key, value in grid.meta.items() if _is_plain(value)},
         },
@@ -161,6 +170,16 @@ def segmentation_record(segmentation, include_timings=True):
     if include_timings:
         record["timings"] = {name: round(seconds, 6) for name, seconds in segmentation.timings.items()}
     return record
+
+
+def image_origin(grid):
+    """The origin of the original (uncropped) image, which the output images cover."""
+    if grid.window is None:
+        return grid.origin
+    row0, col0, full_height, _ = grid.window
+    rows_below = full_height - (row0 + grid.shape[0])
+    x, y = grid._to_world(-col0 * grid.resolution, -rows_below * grid.resolution)
+    return (float(x), float(y), float(grid.origin[2]))
 
 
 def _region_record(region, grid):

@@ -48,6 +48,8 @@ def command(ctx, maps, out, config, assignments, timings, **loading):
             failed += 1
             click.echo(f"segmap: error: {error}", err=True)
             continue
-        click.echo(f"{map_path}: {summary['regions']} regions in {summary['seconds']:.2f} s -> {out / stem}")
+        count = summary["regions"]
+        click.echo(f"{map_path}: {count} region{'' if count == 1 else 's'} "
+                   f"in {summary['seconds']:.2f} s -> {out / stem}")
     if failed:
         ctx.exit(2)
