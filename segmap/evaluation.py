@@ -794,6 +794,35 @@ def evaluate_pair(seg, gt):
     }
 
 
+def evaluate_files(seg_path, gt_path):
+    """:func:`evaluate_pair` of a segmentation file or folder and a ground-truth image.
+
+    Parameters
+    ----------
+    seg_path : str or os.PathLike
+        Anything :func:`read_segmentation` reads.
+    gt_path : str or os.PathLike
+        A ground-truth image (:func:`read_ground_truth`).
+
+    Returns
+    -------
+    dict
+        As :func:`evaluate_pair`.
+
+    Raises
+    ------
+    SegmapError
+        If either cannot be read or their sizes differ (the message names both).
+    """
+    seg = read_segmentation(seg_path)
+    gt = read_ground_truth(gt_path)
+    if seg.shape != gt.shape:
+        raise SegmapError(
+            f"is {seg.shape[1]}x{seg.shape[0]} px but the ground truth {gt_path} is "
+            f"{gt.shape[1]}x{gt.shape[0]} px", seg_path)
+    return evaluate_pair(seg, gt)
+
+
 def aggregate(results, keys=None):
     """Mean and median over maps of each metric.
 
