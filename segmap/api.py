@@ -4,10 +4,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 from .clearance import WorkingGrid, build_working_grid
-from .grid import FREE, UNKNOWN, OccupancyGrid
+from .grid import FREE, OCCUPIED, OccupancyGrid
+from .kernels.labels import distance_to_false
 from .meanshift import MeanShift, run_mean_shift
 from .params import Params
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
@@ -74,7 +74,7 @@ class Segmentation:
 
 def passable_cells(grid, params):
     if params.unknown == "free":
-        return grid.cells != np.uint8(1)
+        return grid.cells != OCCUPIED
     return grid.cells == FREE
 
 
@@ -120,7 +120,7 @@ def segment(grid, params=None):
                         params.min_region_area / grid.resolution ** 2)
     lap("merge")
 
-    distance_m = distance_to_obstacles(passable) * grid.resolution
+    distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")
@@ -131,8 +131,3 @@ def segment(grid, params=None):
                         distance_m=distance_m, timings=timings)
 
 
-def distance_to_obstacles(passable):
-    """Euclidean distance in cells from each passable cell to the nearest other cell,
-    the map's border counting as an obstacle."""
-    padded = np.pad(passable, 1, constant_values=False)
-    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1]

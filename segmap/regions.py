@@ -11,9 +11,9 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .kernels.fill import geodesic_fill
+from .kernels.labels import label_maxima, neighbour_pairs
 
 
 @dataclass(frozen=True)
@@ -84,20 +84,12 @@ def label_adjacency(labels):
         ``(a, b)`` with ``0 <= a < b``; labels below 0 are ignored.
     counts : ndarray of int64, shape (n,)
     """
-    keys = []
-    height, width = labels.shape
-    for a, b in ((labels[:, :-1], labels[:, 1:]), (labels[:-1, :], labels[1:, :]),
-                 (labels[:-1, :-1], labels[1:, 1:]), (labels[:-1, 1:], labels[1:, :-1])):
-        touching = (a != b) & (a >= 0) & (b >= 0)
-        lo = np.minimum(a[touching], b[touching]).astype(np.int64)
-        hi = np.maximum(a[touching], b[touching]).astype(np.int64)
-        keys.append(lo * (int(labels.max()) + 1) + hi)
-    keys = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
-    if keys.size == 0:
+    touching = neighbour_pairs(np.ascontiguousarray(labels))
+    if touching.shape[0] == 0:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    unique, counts = np.unique(keys, return_counts=True)
-    base = int(labels.max()) + 1
-    return np.stack([unique // base, unique % base], axis=1), counts
+    base = int(touching[:, 1].max()) + 1
+    keys, counts = np.unique(touching[:, 0] * base + touching[:, 1], return_counts=True)
+    return np.stack([keys // base, keys % base], axis=1), counts
 
 
 class Partition:
@@ -189,17 +181,13 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     region_of_basin = np.zeros(n_basins + 1, dtype=np.int32)  # index -1 (no basin) -> 0
     for region_id, root in enumerate(ordered, start=1):
         region_of_basin[members[root]] = region_id
-    labels = region_of_basin[basin_labels]
-    labels[basin_labels < 0] = 0
+    labels = region_of_basin[basin_labels]  # -1 (no basin) picks the trailing 0
 
     n_regions = len(ordered)
-    index = np.arange(1, n_regions + 1)
     n_cells = np.bincount(labels.ravel(), minlength=n_regions + 1)
-    max_dist = (ndimage.maximum(distance_m, labels, index) if n_regions else [])
+    max_dist = label_maxima(distance_m, labels, n_regions)[1:]
     coarse_region = region_of_basin[mean_shift.basin_of_cell]
-    coarse_region[mean_shift.basin_of_cell < 0] = 0
-    max_clear = (ndimage.maximum(working.clearance.ravel(), coarse_region, index)
-                 if n_regions else [])
+    max_clear = label_maxima(working.clearance.ravel(), coarse_region, n_regions)[1:]
     regions = []
     for region_id, root in enumerate(ordered, start=1):
         mode = mean_shift.basin_mode[representatives[root]]

@@ -246,7 +246,10 @@ def mean_shift_successors(clearance, density, safe, bandwidth, epsilon, literal)
     pw, pwc, _ = row_prefix_sums(weight)
     halfwidths = _halfwidth_table(bandwidth)
     next_cell = np.full(height * width, NOT_SAFE, dtype=np.int64)
-    for i in prange(height * width):
+    # Iterating over the safe cells only keeps the two threads' shares even.
+    cells = np.flatnonzero(safe.ravel())
+    for k in prange(cells.shape[0]):
+        i = cells[k]
         r = i // width
         c = i - r * width
         if safe[r, c]:
@@ -277,11 +280,11 @@ def kernel_density(clearance, safe, bandwidth):
     halfwidths = _halfwidth_table(bandwidth)
     b2 = float(bandwidth * bandwidth)
     density = np.zeros(height * width)
-    for i in prange(height * width):
+    cells = np.flatnonzero(safe.ravel())
+    for k in prange(cells.shape[0]):
+        i = cells[k]
         r = i // width
         c = i - r * width
-        if not safe[r, c]:
-            continue
         total = 0.0
         for dr in range(-bandwidth, bandwidth + 1):
             rr = r + dr

@@ -1,0 +1,112 @@
+"""Numba kernels over label images and masks: exact distance transform, per-label
+maxima and 8-neighbour adjacency. Each is one pass (or two) over the image, where
+scipy.ndimage needs several full-size temporaries."""
+
+import numpy as np
+from numba import njit, prange
+
+_INF = 1e20
+
+
+@njit(cache=True)
+def _lower_envelope(f, n, out, v, z):
+    # Squared distance along one line (Felzenszwalb & Huttenlocher, 2012).
+    k = 0
+    v[0] = 0
+    z[0] = -_INF
+    z[1] = _INF
+    for q in range(1, n):
+        s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        while s <= z[k]:
+            k -= 1
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = _INF
+    k = 0
+    for q in range(n):
+        while z[k + 1] < q:
+            k += 1
+        out[q] = (q - v[k]) * (q - v[k]) + f[v[k]]
+
+
+@njit(cache=True, parallel=True)
+def distance_to_false(mask):
+    """Exact Euclidean distance (cells) from every True cell to the nearest False one.
+
+    Cells beyond the border count as False, so no distance exceeds the
+    distance to the edge of the grid plus one cell.
+    """
+    height, width = mask.shape
+    # Pad by one False cell on every side: the border is an obstacle.
+    h2 = height + 2
+    w2 = width + 2
+    sq = np.empty((h2, w2))
+    for c in prange(w2):
+        f = np.empty(h2)
+        out = np.empty(h2)
+        v = np.empty(h2, dtype=np.int64)
+        z = np.empty(h2 + 1)
+        for r in range(h2):
+            inside = 0 < r < h2 - 1 and 0 < c < w2 - 1 and mask[r - 1, c - 1]
+            f[r] = _INF if inside else 0.0
+        _lower_envelope(f, h2, out, v, z)
+        for r in range(h2):
+            sq[r, c] = out[r]
+    dist = np.empty((height, width))
+    for r in prange(1, h2 - 1):
+        f = np.empty(w2)
+        out = np.empty(w2)
+        v = np.empty(w2, dtype=np.int64)
+        z = np.empty(w2 + 1)
+        for c in range(w2):
+            f[c] = sq[r, c]
+        _lower_envelope(f, w2, out, v, z)
+        for c in range(1, w2 - 1):
+            dist[r - 1, c - 1] = np.sqrt(out[c])
+    return dist
+
+
+@njit(cache=True)
+def label_maxima(values, labels, n_labels):
+    """Largest value per label 1..n_labels (index 0 unused; -inf where a label is absent)."""
+    best = np.full(n_labels + 1, -np.inf)
+    flat_values = values.ravel()
+    flat_labels = labels.ravel()
+    for i in range(flat_labels.shape[0]):
+        k = flat_labels[i]
+        if k > 0 and flat_values[i] > best[k]:
+            best[k] = flat_values[i]
+    return best
+
+
+@njit(cache=True)
+def neighbour_pairs(labels):
+    """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
+    once per touching cell pair; the caller counts them."""
+    height, width = labels.shape
+    count = 0
+    for phase in range(2):
+        if phase == 1:
+            out = np.empty((count, 2), dtype=np.int64)
+            count = 0
+        for r in range(height):
+            for c in range(width):
+                a = labels[r, c]
+                if a < 0:
+                    continue
+                # right, down-left, down, down-right: each unordered pair once
+                for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr >= height or cc < 0 or cc >= width:
+                        continue
+                    b = labels[rr, cc]
+                    if b < 0 or b == a:
+                        continue
+                    if phase == 1:
+                        out[count, 0] = min(a, b)
+                        out[count, 1] = max(a, b)
+                    count += 1
+    return out
