@@ -21,10 +21,14 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	touch $@ $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/segmap info maps/*.yaml
+	$(BIN)/segmap segment maps/*.yaml -c configs/default.yaml -o out/
 
 test: $(TEST_STAMP)
 	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python tools/bench.py
+	$(foreach script,$(wildcard tools/bench_*.py),$(BIN)/python $(script) &&) true
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache .hypothesis
