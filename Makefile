@@ -33,3 +33,6 @@ bench: $(STAMP)
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache .hypothesis
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
+
+eval: $(STAMP)
+	$(BIN)/python tools/run_eval.py

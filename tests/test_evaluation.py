@@ -491,3 +491,58 @@ def test_cli_errors(tmp_path, folders):
     empty.mkdir()
     assert_clean_error(run(empty, gt_dir), "no map names in common")
     assert_clean_error(run(seg_dir / "c", gt_dir), "no ground-truth image named 'c'")
+
+
+# --------------------------------------------------------------------------- tools/run_eval.py
+
+
+@pytest.fixture(scope="module")
+def run_eval():
+    import importlib.util
+    path = Path(__file__).resolve().parents[1] / "tools" / "run_eval.py"
+    spec = importlib.util.spec_from_file_location("run_eval", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_run_eval_stops_clearly_when_segment_fails(run_eval, tmp_path):
+    save_grey(tmp_path / "room.png", two_rooms())
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bandwidth: [\n")
+    with pytest.raises(run_eval.EvalError, match="`segmap segment` failed"):
+        run_eval.run_segment([tmp_path / "room.png"], tmp_path / "out", bad)
+
+
+@needs_shared
+def test_run_eval_report_on_reference_outputs(run_eval, tmp_path):
+    # Stand-in segment outputs: the Voronoi labels as labels.png plus a JSON.
+    stems = ["Freiburg52_scan", "lab_c_scan"]
+    ref_dir = BENCHMARK / "reference_outputs" / "ipa_voronoi"
+    seg_dir = tmp_path / "segment"
+    for stem in stems:
+        labels = ev.read_segmentation(ref_dir / f"{stem}.png").labels
+        save_grey(seg_dir / stem / "labels.png", labels.astype(np.uint16))
+        (seg_dir / stem / "segmentation.json").write_text(json.dumps(
+            {"regions": [{}] * int(labels.max()), "timings": {"total": 1.5}}))
+    gt_dir = BENCHMARK / "ground_truth"
+    results = {"ours_plain": run_eval.score_ours(seg_dir, stems, gt_dir),
+               "ipa_voronoi": run_eval.score_reference(ref_dir, stems, gt_dir)}
+    assert results["ours_plain"]["lab_c_scan"]["regions"] == 21 == \
+        results["ipa_voronoi"]["lab_c_scan"]["regions"]
+    for key in ev.METRIC_KEYS[:4]:
+        assert results["ours_plain"]["lab_c_scan"][key] == pytest.approx(
+            results["ipa_voronoi"]["lab_c_scan"][key])
+    run_eval.write_pictures(tmp_path, "plain", BENCHMARK / "maps", seg_dir, stems[:1], gt_dir)
+    means = run_eval.write_report(tmp_path, results, stems, "configs/default.yaml", ["plain"])
+    assert len(means) == 4 and "1.50" in means[2]
+    markdown = (tmp_path / "results.md").read_text()
+    assert "| lab_c_scan | ipa Voronoi" in markdown and "(plain/Freiburg52_scan.png)" in markdown
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "results.csv").read_text())))
+    assert [(row["method"], row["map"]) for row in rows] == [
+        ("ours_plain", "Freiburg52_scan"), ("ours_plain", "lab_c_scan"), ("ours_plain", "mean"),
+        ("ours_plain", "median"), ("ipa_voronoi", "Freiburg52_scan"), ("ipa_voronoi", "lab_c_scan"),
+        ("ipa_voronoi", "mean"), ("ipa_voronoi", "median")]
+    assert float(rows[2]["seconds"]) == 1.5 and rows[6]["seconds"] == ""
+    with Image.open(tmp_path / "plain" / "Freiburg52_scan.png") as image:
+        assert image.size == (3 * 643 + 8, 354)
