@@ -147,7 +147,7 @@ def _grey_of(image, path):
         if values.min(initial=0) < 0 or values.max(initial=0) > 0xFFFF:
             raise SegmapError(f"unsupported {mode} image with values outside 0..65535", path)
         return (values >> 8).astype(np.uint8)
-    if mode in ("P", "PA", "RGB", "RGBA", "RGBX", "CMYK", "YCbCr", "LAB", "HSV"):
+    if mode in ("P", "PA", "RGB", "RGBA", "RGBX"):
         return luminance(np.asarray(image.convert("RGB")))
     raise SegmapError(f"unsupported image mode {mode}", path)
 
