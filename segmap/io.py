@@ -167,8 +167,8 @@ def load_map(path, *, resolution=None, free_above=None, comparison="ros1", crop=
         A ``.yaml``/``.yml`` map description, or an image (PGM/PPM/PBM, PNG,
         BMP, GIF, TIFF, JPEG, WebP) read with map_saver's defaults.
     resolution : float, optional
-        Metres per cell. Required by nothing: a bare image defaults to 0.05,
-        a yaml to its own value; when given it overrides either.
+        Metres per cell. When given it overrides a yaml's own value; a bare
+        image without it gets 0.05.
     free_above : float, optional
         Grey cut (0..255) replacing mode, thresholds and negate: a pixel is free
         iff its grey value is above it, otherwise occupied. The room-segmentation
@@ -358,18 +358,13 @@ def read_map_yaml(path):
     free = _threshold(document, "free_thresh", path)
     if free >= occupied:
         raise SegmapError(f"'free_thresh' ({free}) must be below 'occupied_thresh' ({occupied})", path)
-    spec = MapYaml(
-        path=path,
-        image_ref=image_ref,
-        image=_resolve_image(image_ref, path),
-        resolution=resolution,
-        origin=_origin(document["origin"], path),
-        negate=_as_negate(document["negate"], path),
-        occupied_thresh=occupied,
-        free_thresh=free,
-        mode=_mode(document.get("mode"), path),
-    )
-    return spec
+    origin = _origin(document["origin"], path)
+    negate = _as_negate(document["negate"], path)
+    mode = _mode(document.get("mode"), path)
+    # The image is looked for last, so a yaml's own mistakes are reported first.
+    return MapYaml(path=path, image_ref=image_ref, image=_resolve_image(image_ref, path),
+                   resolution=resolution, origin=origin, negate=negate,
+                   occupied_thresh=occupied, free_thresh=free, mode=mode)
 
 
 def _parse_yaml(data, path):
@@ -379,6 +374,8 @@ def _parse_yaml(data, path):
         raise SegmapError(f"not valid YAML: {_yaml_problem(error)}", path) from None
     except RecursionError:
         raise SegmapError("not valid YAML: nested too deeply", path) from None
+    if document is None:
+        raise SegmapError("empty file, expected a mapping of map fields", path)
     if not isinstance(document, dict):
         raise SegmapError(f"expected a mapping of map fields, got {_describe(document)}", path)
     return document
@@ -393,7 +390,7 @@ def _yaml_problem(error):
 
 def _describe(value):
     if value is None:
-        return "an empty document"
+        return "null"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, dict):
@@ -673,8 +670,10 @@ _SIXTEEN_BIT_MODES = ("I;16", "I;16L", "I;16B", "I;16N", "I")
 def _read_with_pillow(data, path, max_cells):
     try:
         with warnings.catch_warnings():
-            # The cell limit is checked below; Pillow's own warning would be noise.
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            # Pillow warns about metadata it cannot parse (EXIF, ICC) and about
+            # large images; the pixels are what counts and the cell limit is
+            # checked below, so its warnings would only break the one-line report.
+            warnings.simplefilter("ignore")
             with Image.open(io.BytesIO(data), formats=PILLOW_FORMATS) as image:
                 _check_size(*image.size, path, max_cells)
                 image.load()

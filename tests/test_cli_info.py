@@ -196,8 +196,10 @@ def test_image_above_the_cell_limit(tmp_path):
 
 def test_bad_option_value_is_one_line_too(tmp_path):
     path = write_map(tmp_path)
-    result = CliRunner().invoke(main, ["info", "--resolution", "nan", str(path)])
-    assert result.exit_code == 2 and len(result.stderr.splitlines()) == 1
+    result = CliRunner().invoke(main, ["info", "--resolution", "nan", str(path), str(path)])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == ["segmap: error: resolution must be a finite number "
+                                          "above 0, got nan"]
     assert "Traceback" not in result.output
 
 

@@ -33,6 +33,8 @@ def command(maps, as_json, **options):
         try:
             grid = load_map(map_path, **kwargs)
         except SegmapError as error:
+            if error.path is None:
+                raise  # a bad option, not a bad map: say it once and stop
             click.echo(f"segmap: error: {error}", err=True)
             failed = True
             continue
