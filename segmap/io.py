@@ -542,6 +542,9 @@ def _check_size(width, height, path, max_cells):
 _WHITESPACE = b" \t\r\n\v\f"
 _BLANKS_AND_COMMENTS = re.compile(rb"(?:[ \t\r\n\v\f]|#[^\r\n]*)*")
 _DIGITS = re.compile(rb"[0-9]+")
+_IS_BLANK = np.zeros(256, dtype=bool)
+_IS_BLANK[list(_WHITESPACE)] = True
+_POWERS_OF_TEN = 10 ** np.arange(7, dtype=np.int64)
 _NETPBM_NAMES = {1: "PBM", 2: "PGM", 3: "PPM", 4: "PBM", 5: "PGM", 6: "PPM"}
 
 
@@ -620,16 +623,26 @@ def _raster_start(data, delimiter, size, path, name):
 
 
 def _plain_samples(data, delimiter, count, path, name):
-    tokens = data[delimiter:].split(None, count)[:count]
-    if len(tokens) < count:
-        raise SegmapError(f"truncated {name}: {len(tokens)} of {count} samples", path)
-    try:
-        samples = np.array(tokens).astype(np.int64)
-    except (ValueError, OverflowError):
-        raise SegmapError(f"{name} pixel data holds something that is not a number", path) from None
-    if samples.min() < 0:
-        raise SegmapError(f"{name} pixel data holds a negative number", path)
-    return samples
+    """The first ``count`` decimal samples of a plain (ASCII) raster, without a Python loop."""
+    text = np.frombuffer(data, dtype=np.uint8, offset=delimiter)
+    is_digit = (text >= ord("0")) & (text <= ord("9"))
+    starts = np.flatnonzero(is_digit & ~np.concatenate(([False], is_digit[:-1])))
+    if starts.size < count:
+        raise SegmapError(f"truncated {name}: {starts.size} of {count} samples", path)
+    # The raster ends with the last digit of the count-th sample; what follows is ignored.
+    after_last = np.flatnonzero(~is_digit[starts[count - 1]:])
+    end = starts[count - 1] + (after_last[0] if after_last.size else text.size - starts[count - 1])
+    text, is_digit = text[:end], is_digit[:end]
+    if not (is_digit | _IS_BLANK[text]).all():
+        raise SegmapError(f"{name} pixel data holds something that is not a sample value", path)
+    token = (np.cumsum(is_digit & ~np.concatenate(([False], is_digit[:-1]))) - 1)[is_digit]
+    digits = (text[is_digit] - ord("0")).astype(np.int64)
+    lengths = np.bincount(token, minlength=count)
+    if lengths.max() > 6:  # above any maxval; also keeps the sums below exact
+        raise SegmapError(f"{name} sample value above 65535", path)
+    first_digit = np.repeat(np.cumsum(lengths) - lengths, lengths)
+    power = np.repeat(lengths, lengths) - 1 - (np.arange(digits.size) - first_digit)
+    return np.bincount(token, weights=digits * _POWERS_OF_TEN[power], minlength=count).astype(np.int64)
 
 
 def _to_8bit(samples, maxval, path, name):
@@ -653,7 +666,7 @@ def _raw_bitmap(data, start, width, height):
 
 def _plain_bitmap(data, delimiter, width, height, path):
     raw = np.frombuffer(data, dtype=np.uint8, offset=delimiter)
-    digits = raw[~np.isin(raw, np.frombuffer(_WHITESPACE, dtype=np.uint8))]
+    digits = raw[~_IS_BLANK[raw]]
     if digits.size < width * height:
         raise SegmapError(f"truncated PBM: {digits.size} of {width * height} pixels", path)
     digits = digits[:width * height]
@@ -674,7 +687,9 @@ def _read_with_pillow(data, path, max_cells):
             # large images; the pixels are what counts and the cell limit is
             # checked below, so its warnings would only break the one-line report.
             warnings.simplefilter("ignore")
-            with Image.open(io.BytesIO(data), formats=PILLOW_FORMATS) as image:
+            Image.init()
+            formats = [name for name in PILLOW_FORMATS if name in Image.OPEN]
+            with Image.open(io.BytesIO(data), formats=formats) as image:
                 _check_size(*image.size, path, max_cells)
                 image.load()
                 return _raster_from_image(image, path)
