@@ -36,3 +36,6 @@ clean:
 
 eval: $(STAMP)
 	$(BIN)/python tools/run_eval.py
+
+figures: $(STAMP)
+	$(BIN)/python tools/make_figures.py
