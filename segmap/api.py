@@ -8,6 +8,7 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
+from .fusion import borders, fuse_by_saddle, near_border_widths
 from .meanshift import MeanShift, run_mean_shift
 from .params import Params
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
@@ -107,20 +108,32 @@ def segment(grid, params=None):
     lap("mean_shift")
 
     passable = passable_cells(grid, params)
+    distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
+    # The stages judge widths without the despeckled noise, which would
+    # otherwise put a saddle wherever a noise pixel lands.
+    open_space = ~working.map_obstacle
+    if np.array_equal(open_space, passable):
+        distance = distance_m / grid.resolution
+    else:
+        distance = distance_to_false(np.ascontiguousarray(open_space))
     basin_labels = basin_image(working, mean_shift.basin_of_cell, passable)
     if params.fill:
-        fill_free_space(basin_labels, passable)
+        fill_free_space(basin_labels, passable, distance if params.fill_order == "clearance" else None)
     lap("fill")
 
     n_basins = mean_shift.n_basins
+    partition = Partition(n_basins)
+    if params.fusion_ratio is not None and n_basins > 1:
+        pairs, saddles = borders(basin_labels, distance)
+        widths = near_border_widths(basin_labels, distance, pairs,
+                                    params.fusion_reach / grid.resolution)
+        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio)
     cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
     pairs, counts = label_adjacency(basin_labels)
-    partition = Partition(n_basins)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
     lap("merge")
 
-    distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")

@@ -44,6 +44,9 @@ class WorkingGrid:
         Obstacle-free cells with D~ above the safe threshold.
     map_shape : tuple of int
         Shape of the full-resolution grid this was built from.
+    map_obstacle : ndarray of bool, shape map_shape
+        The obstacles the stages see at the map's resolution: occupied cells
+        without the despeckled noise, and unknown cells unless they count as free.
     """
 
     factor: int
@@ -52,6 +55,7 @@ class WorkingGrid:
     clearance: np.ndarray
     safe: np.ndarray
     map_shape: tuple
+    map_obstacle: np.ndarray
 
     @property
     def shape(self):
@@ -144,4 +148,5 @@ def build_working_grid(grid, params):
     d_tilde = clearance(pool_fraction(obstacles, factor), params.sigma / resolution)
     safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)
     return WorkingGrid(factor=factor, resolution=resolution, obstacle=coarse_obstacle,
-                       clearance=d_tilde, safe=safe, map_shape=grid.shape)
+                       clearance=d_tilde, safe=safe, map_shape=grid.shape,
+                       map_obstacle=obstacles)

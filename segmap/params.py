@@ -17,6 +17,7 @@ from .errors import SegmapError
 
 WEIGHTINGS = ("standard", "literal")
 UNKNOWN_POLICIES = ("occupied", "free")
+FILL_ORDERS = ("clearance", "geodesic")
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,19 @@ class Params:
         ignored as obstacles, since single-pixel scan noise would otherwise
         block the straight shifts. 0 keeps every obstacle. They are never
         labelled.
+    fill_order : {"clearance", "geodesic"}
+        Order in which the fill reaches the cells that are not safe:
+        ``clearance`` takes the widest space first (a watershed on the
+        distance to obstacles), so neighbouring regions meet at the narrowest
+        point between them, a doorway; ``geodesic`` is a breadth-first
+        wavefront, so they meet half-way between their safe areas.
+    fusion_ratio : float or None
+        Fuse neighbouring regions while the widest point of their border is
+        at least this fraction of the wider region's widest point (see
+        :mod:`segmap.fusion`); ``None`` fuses nothing (the paper).
+    fusion_reach : float
+        How far behind a border (metres) the fusion looks for the space
+        widening, which is what tells a doorway from a cut across a corridor.
     """
 
     sigma: float = 1.0
@@ -77,6 +91,9 @@ class Params:
     fill: bool = True
     unknown: str = "occupied"
     despeckle_area: float = 0.01
+    fill_order: str = "clearance"
+    fusion_ratio: float | None = 0.8
+    fusion_reach: float = 1.5
 
     def __post_init__(self):
         _check_positive(self, "sigma")
@@ -99,6 +116,11 @@ class Params:
             raise SegmapError(f"weighting must be one of {', '.join(WEIGHTINGS)}, got {self.weighting!r}")
         if self.unknown not in UNKNOWN_POLICIES:
             raise SegmapError(f"unknown must be one of {', '.join(UNKNOWN_POLICIES)}, got {self.unknown!r}")
+        if self.fill_order not in FILL_ORDERS:
+            raise SegmapError(f"fill_order must be one of {', '.join(FILL_ORDERS)}, got {self.fill_order!r}")
+        if self.fusion_ratio is not None:
+            _check_positive(self, "fusion_ratio")
+        _check_positive(self, "fusion_reach")
         if not isinstance(self.fill, bool):
             raise SegmapError(f"fill must be true or false, got {self.fill!r}")
 
@@ -123,7 +145,7 @@ def _check_positive(params, name):
 
 _FIELD_NAMES = tuple(f.name for f in fields(Params))
 _FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
-                 "min_region_area", "despeckle_area"}
+                 "min_region_area", "despeckle_area", "fusion_ratio", "fusion_reach"}
 
 
 def _coerce(name, value):

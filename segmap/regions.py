@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.fill import geodesic_fill
+from .kernels.fill import clearance_fill, geodesic_fill
 from .kernels.labels import label_maxima, neighbour_pairs
 
 
@@ -70,9 +70,17 @@ def basin_image(working, basin_of_cell, passable):
     return labels
 
 
-def fill_free_space(labels, passable):
-    """Label every passable cell connected to a labelled one (in place); returns the count."""
-    return int(geodesic_fill(labels, np.ascontiguousarray(passable)))
+def fill_free_space(labels, passable, distance=None, levels_per_cell=4):
+    """Label every passable cell connected to a labelled one (in place); returns the count.
+
+    With ``distance`` (cells to the nearest obstacle) the widest space is
+    reached first, so labels meet at the narrowest point between them;
+    without, the wave is breadth-first.
+    """
+    passable = np.ascontiguousarray(passable)
+    if distance is None:
+        return int(geodesic_fill(labels, passable))
+    return int(clearance_fill(labels, passable, distance, levels_per_cell))
 
 
 def label_adjacency(labels):

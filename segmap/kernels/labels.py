@@ -110,3 +110,184 @@ def neighbour_pairs(labels):
                         out[count, 1] = max(a, b)
                     count += 1
     return out
+
+
+@njit(cache=True)
+def border_saddles(labels, distance):
+    """Like :func:`neighbour_pairs`, with min(distance) of each touching cell pair.
+
+    Returns
+    -------
+    pairs : ndarray of int64, shape (n, 2)
+    values : ndarray of float64, shape (n,)
+    """
+    height, width = labels.shape
+    count = 0
+    for phase in range(2):
+        if phase == 1:
+            pairs = np.empty((count, 2), dtype=np.int64)
+            values = np.empty(count)
+            count = 0
+        for r in range(height):
+            for c in range(width):
+                a = labels[r, c]
+                if a < 0:
+                    continue
+                for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr >= height or cc < 0 or cc >= width:
+                        continue
+                    b = labels[rr, cc]
+                    if b < 0 or b == a:
+                        continue
+                    if phase == 1:
+                        pairs[count, 0] = min(a, b)
+                        pairs[count, 1] = max(a, b)
+                        values[count] = min(distance[r, c], distance[rr, cc])
+                    count += 1
+    return pairs, values
+
+
+@njit(cache=True)
+def enclosing_labels(components, n_components, labels, free):
+    """The one label around each obstacle component, or 0 where there is not exactly one.
+
+    A component is enclosed by label k when every cell 8-adjacent to it and
+    not in it is a free cell labelled k: a cell with another label, an
+    unlabelled or non-free cell of another component, or the grid's edge
+    disqualifies it.
+
+    Parameters
+    ----------
+    components : ndarray of int32, shape (H, W)
+        Obstacle components 1..n_components, 0 elsewhere.
+    labels : ndarray of int32, shape (H, W)
+        Region labels (0 = none).
+    free : ndarray of bool, shape (H, W)
+
+    Returns
+    -------
+    ndarray of int32, shape (n_components + 1,)
+    """
+    height, width = labels.shape
+    around = np.zeros(n_components + 1, dtype=np.int32)
+    mixed = np.zeros(n_components + 1, dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            k = components[r, c]
+            if k == 0 or mixed[k]:
+                continue
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                        mixed[k] = True
+                        continue
+                    if components[rr, cc] == k:
+                        continue
+                    value = labels[rr, cc]
+                    if not free[rr, cc] or value == 0:
+                        mixed[k] = True
+                    elif around[k] == 0:
+                        around[k] = value
+                    elif around[k] != value:
+                        mixed[k] = True
+    around[mixed] = 0
+    return around
+
+
+@njit(cache=True)
+def border_cells(labels):
+    """Cells of a label (>= 0) that touch another label: their flat index and the other label.
+
+    A cell touching several other labels is listed once, with the smallest.
+    """
+    height, width = labels.shape
+    count = 0
+    for phase in range(2):
+        if phase == 1:
+            cells = np.empty(count, dtype=np.int64)
+            others = np.empty(count, dtype=np.int64)
+            count = 0
+        for r in range(height):
+            for c in range(width):
+                a = labels[r, c]
+                if a < 0:
+                    continue
+                other = -1
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        rr = r + dr
+                        cc = c + dc
+                        if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                            continue
+                        b = labels[rr, cc]
+                        if b >= 0 and b != a and (other < 0 or b < other):
+                            other = b
+                if other >= 0:
+                    if phase == 1:
+                        cells[count] = r * width + c
+                        others[count] = other
+                    count += 1
+    return cells, others
+
+
+@njit(cache=True)
+def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
+    """Largest distance within ``max_steps`` cells of each border, on each of its sides.
+
+    A breadth-first wave starts from every border cell (``seeds``, tagged with
+    their border index and side) and spreads only within the seed's own
+    label, each cell joining the nearest border. The result says how wide the
+    space gets just behind a border: about as wide as the border itself along
+    a corridor, much wider behind a doorway.
+
+    Returns
+    -------
+    peaks : ndarray of float64, shape (n_borders, 2)
+        Column ``seed_side`` of each border: 0 for the side of its lower label.
+    """
+    height, width = labels.shape
+    n = height * width
+    owner = np.full(n, -1, dtype=np.int64)
+    side = np.zeros(n, dtype=np.int64)
+    steps = np.zeros(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    peaks = np.full((n_borders, 2), -np.inf)
+    tail = 0
+    for k in range(seeds.shape[0]):
+        i = seeds[k]
+        if owner[i] < 0:
+            owner[i] = seed_border[k]
+            side[i] = seed_side[k]
+            queue[tail] = i
+            tail += 1
+    head = 0
+    while head < tail:
+        i = queue[head]
+        head += 1
+        r = i // width
+        c = i - r * width
+        border = owner[i]
+        if distance[r, c] > peaks[border, side[i]]:
+            peaks[border, side[i]] = distance[r, c]
+        if steps[i] >= max_steps:
+            continue
+        own = labels[r, c]
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                rr = r + dr
+                cc = c + dc
+                if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                    continue
+                j = rr * width + cc
+                if owner[j] >= 0 or labels[rr, cc] != own:
+                    continue
+                owner[j] = border
+                side[j] = side[i]
+                steps[j] = steps[i] + 1
+                queue[tail] = j
+                tail += 1
+    return peaks
