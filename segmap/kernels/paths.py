@@ -1,0 +1,576 @@
+"""Numba kernels of the path stage, at the map's full resolution.
+
+Geometry: map cell ``(r, c)`` is the closed square ``[r - 0.5, r + 0.5] x
+[c - 0.5, c + 0.5]`` in fractional (row, col) coordinates. Obstacles are the
+*open* squares of the cells that are not passable, so a segment is free when
+it lies in the union of the closed passable squares: it may run along a wall
+or through the corner two passable cells share, which is exactly the
+8-connectivity the labels, the fill and the adjacency use everywhere else.
+
+Searches run over 8-neighbours with steps of 1 and sqrt(2) cells and break
+ties by cell index, so every result is the same whatever the thread count.
+"""
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+_SQRT2 = np.sqrt(2.0)
+_NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+_NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+_NEIGHBOUR_COSTS = np.array([_SQRT2, 1.0, _SQRT2, 1.0, 1.0, _SQRT2, 1.0, _SQRT2])
+
+
+# -- segments ---------------------------------------------------------------
+@njit(cache=True)
+def _axis_cells(value):
+    # The one or two cell indices whose closed interval holds ``value``.
+    shifted = value + 0.5
+    low = np.floor(shifted)
+    if shifted == low:
+        return int(low) - 1, int(low)
+    return int(low), int(low)
+
+
+@njit(cache=True)
+def _point_clearance(passable, distance, r, c):
+    # Largest clearance among the passable cells whose closed square holds the
+    # point; -1 when there is none (the point is inside an obstacle).
+    height, width = passable.shape
+    ra, rb = _axis_cells(r)
+    ca, cb = _axis_cells(c)
+    best = -1.0
+    for rr in range(ra, rb + 1):
+        for cc in range(ca, cb + 1):
+            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc]:
+                if distance[rr, cc] > best:
+                    best = distance[rr, cc]
+    return best
+
+
+@njit(cache=True)
+def segment_clearance(passable, distance, r0, c0, r1, c1):
+    """Whether a segment is free at full resolution, and its least clearance.
+
+    The segment is cut where it crosses the grid lines; each piece lies in
+    one cell (or on the line between two) and is free if a passable cell holds
+    it. The clearance of a piece is the larger ``distance`` of the passable
+    cells holding it.
+
+    Returns
+    -------
+    clearance : float
+        The least clearance over the pieces, or -1.0 if a piece lies in an
+        obstacle (the segment is not free).
+    """
+    dr = r1 - r0
+    dc = c1 - c0
+    n_r = int(abs(np.floor(r1 + 0.5) - np.floor(r0 + 0.5))) + 2
+    n_c = int(abs(np.floor(c1 + 0.5) - np.floor(c0 + 0.5))) + 2
+    cuts = np.empty(n_r + n_c + 2)
+    n = 0
+    cuts[n] = 0.0
+    n += 1
+    cuts[n] = 1.0
+    n += 1
+    if dr != 0.0:
+        lo = min(r0, r1)
+        hi = max(r0, r1)
+        line = np.floor(lo + 0.5) + 0.5
+        while line < hi:
+            if line > lo:
+                cuts[n] = (line - r0) / dr
+                n += 1
+            line += 1.0
+    if dc != 0.0:
+        lo = min(c0, c1)
+        hi = max(c0, c1)
+        line = np.floor(lo + 0.5) + 0.5
+        while line < hi:
+            if line > lo:
+                cuts[n] = (line - c0) / dc
+                n += 1
+            line += 1.0
+    cuts = np.sort(cuts[:n])
+    lowest = np.inf
+    if dr == 0.0 and dc == 0.0:
+        return _point_clearance(passable, distance, r0, c0)
+    for k in range(n - 1):
+        if cuts[k + 1] - cuts[k] <= 1e-12:
+            continue
+        t = 0.5 * (cuts[k] + cuts[k + 1])
+        # Pieces parallel to an axis keep that coordinate exactly, so a piece
+        # on a grid line is recognised as such.
+        r = r0 if dr == 0.0 else r0 + t * dr
+        c = c0 if dc == 0.0 else c0 + t * dc
+        here = _point_clearance(passable, distance, r, c)
+        if here < 0.0:
+            return -1.0
+        if here < lowest:
+            lowest = here
+    return lowest
+
+
+@njit(cache=True)
+def polyline_clearances(passable, distance, rows, cols):
+    """:func:`segment_clearance` of every segment of a polyline (n points, n - 1 values)."""
+    n = rows.shape[0]
+    out = np.empty(max(n - 1, 0))
+    for k in range(n - 1):
+        out[k] = segment_clearance(passable, distance, rows[k], cols[k], rows[k + 1], cols[k + 1])
+    return out
+
+
+@njit(cache=True)
+def point_clearances(passable, distance, rows, cols):
+    """Clearance of each point (-1 inside an obstacle), as :func:`segment_clearance` of a point."""
+    out = np.empty(rows.shape[0])
+    for k in range(rows.shape[0]):
+        out[k] = _point_clearance(passable, distance, rows[k], cols[k])
+    return out
+
+
+@njit(cache=True)
+def string_pull(passable, distance, rows, cols):
+    """Indices of the points kept when a free polyline is pulled taut.
+
+    From each kept point the polyline is followed as long as the straight
+    segment back to the kept point stays free, so the result is free where
+    the input was, never longer, and keeps the first and last points.
+    """
+    return _pull(passable, distance, rows, cols, False)
+
+
+@njit(cache=True)
+def pull_keeping_clearance(passable, distance, rows, cols):
+    """Like :func:`string_pull`, but a shortcut is taken only where its least
+    clearance is at least that of the part of the polyline it replaces.
+
+    So the pulled polyline is never closer to an obstacle than the original
+    one was over the same stretch: it cuts corners in open space and keeps
+    to the middle of narrow passages.
+    """
+    return _pull(passable, distance, rows, cols, True)
+
+
+@njit(cache=True)
+def _pull(passable, distance, rows, cols, keep_clearance):
+    n = rows.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return keep[:0]
+    m = 0
+    keep[m] = 0
+    m += 1
+    anchor = 0
+    k = 1
+    # Least clearance of the original polyline from the anchor to point k.
+    replaced = segment_clearance(passable, distance, rows[0], cols[0], rows[1], cols[1]) \
+        if n > 1 else 0.0
+    while k < n:
+        if k + 1 < n:
+            step = segment_clearance(passable, distance, rows[k], cols[k], rows[k + 1], cols[k + 1])
+            need = min(replaced, step) if keep_clearance else 0.0
+            shortcut = segment_clearance(passable, distance, rows[anchor], cols[anchor],
+                                         rows[k + 1], cols[k + 1])
+            if shortcut >= 0.0 and shortcut >= need - 1e-12:
+                replaced = min(replaced, step)
+                k += 1
+                continue
+        keep[m] = k
+        m += 1
+        anchor = k
+        if k + 1 < n:
+            replaced = segment_clearance(passable, distance, rows[k], cols[k],
+                                         rows[k + 1], cols[k + 1])
+        k += 1
+    return keep[:m]
+
+
+@njit(cache=True)
+def drop_collinear(rows, cols):
+    """Indices of the points kept once repeated points and points on a straight run are dropped.
+
+    A point is dropped when it lies on the segment between its neighbours
+    (same direction on both sides); a point where the polyline turns back is
+    kept, since dropping it would change the path.
+    """
+    n = rows.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    m = 0
+    for k in range(n):
+        if m > 0 and rows[k] == rows[keep[m - 1]] and cols[k] == cols[keep[m - 1]]:
+            continue
+        if m >= 2:
+            a = keep[m - 2]
+            b = keep[m - 1]
+            ur = rows[b] - rows[a]
+            uc = cols[b] - cols[a]
+            vr = rows[k] - rows[b]
+            vc = cols[k] - cols[b]
+            cross = ur * vc - uc * vr
+            scale = max(abs(ur) + abs(uc), 1.0) * max(abs(vr) + abs(vc), 1.0)
+            if abs(cross) <= 1e-9 * scale and ur * vr + uc * vc > 0.0:
+                keep[m - 1] = k
+                continue
+        keep[m] = k
+        m += 1
+    return keep[:m]
+
+
+# -- convergence chains -------------------------------------------------------
+@njit(cache=True)
+def chain_of(next_cell, steps, start):
+    """Working cells from ``start`` to its mode, following the successors."""
+    count = steps[start] + 1 if steps[start] >= 0 else 1
+    out = np.empty(count, dtype=np.int64)
+    cell = start
+    for k in range(count):
+        out[k] = cell
+        cell = next_cell[cell]
+    return out
+
+
+@njit(cache=True)
+def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance):
+    """Length (map cells) and least clearance of every working cell's convergence path.
+
+    Cells are taken in increasing number of steps, so each successor is done
+    before the cells that step onto it. Cells without a basin get length
+    ``inf`` and clearance -1.
+    """
+    n = next_cell.shape[0]
+    length = np.full(n, np.inf)
+    lowest = np.full(n, -1.0)
+    order = np.argsort(steps, kind="mergesort")
+    for k in range(n):
+        cell = order[k]
+        s = steps[cell]
+        if s < 0:
+            continue
+        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell])
+        if s == 0:
+            length[cell] = 0.0
+            lowest[cell] = here
+            continue
+        nxt = next_cell[cell]
+        dr = pose_rows[nxt] - pose_rows[cell]
+        dc = pose_cols[nxt] - pose_cols[cell]
+        step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
+                                 pose_rows[nxt], pose_cols[nxt])
+        length[cell] = np.sqrt(dr * dr + dc * dc) + length[nxt]
+        lowest[cell] = min(lowest[nxt], step if step >= 0.0 else here)
+    return length, lowest
+
+
+# -- searches over map cells --------------------------------------------------
+@njit(cache=True)
+def descent_field(passable, labels, seed, distance):
+    """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
+
+    A multi-source search from the seed cells (map cells of safe working
+    cells) that settles cells by decreasing bottleneck clearance (the least
+    ``distance`` on the way), and by length among equal bottlenecks, so a
+    path through a doorway keeps to its middle instead of grazing a jamb as
+    the plain shortest path would. A labelled cell is entered only from a cell of its own label, so
+    the path of a cell the fill labelled stays in its basin; an unlabelled
+    passable cell is entered from anywhere and takes the basin that reaches
+    it first.
+
+    Parameters
+    ----------
+    passable : ndarray of bool, shape (H, W)
+    labels : ndarray of int32, shape (H, W)
+        Basin of each cell, -1 for none.
+    seed : ndarray of bool, shape (H, W)
+        Cells whose working cell is safe and belongs to a basin.
+    distance : ndarray of float64, shape (H, W)
+        Clearance of each cell.
+
+    Returns
+    -------
+    parent : ndarray of int64, shape (H * W,)
+        Next cell towards the seeds (flat index), -1 on seeds and unreached cells.
+    root : ndarray of int64, shape (H * W,)
+        The seed each path ends at (itself on a seed), -1 where unreached.
+    basin : ndarray of int32, shape (H * W,)
+        The basin reached, -1 where unreached.
+    length : ndarray of float64, shape (H * W,)
+        Path length in cells (``inf`` where unreached).
+    lowest : ndarray of float64, shape (H * W,)
+        Least clearance along the path (-1 where unreached).
+    """
+    height, width = passable.shape
+    n = height * width
+    parent = np.full(n, -1, dtype=np.int64)
+    root = np.full(n, -1, dtype=np.int64)
+    basin = np.full(n, -1, dtype=np.int32)
+    length = np.full(n, np.inf)
+    lowest = np.full(n, -1.0)
+    heap = [(0.0, 0.0, np.int64(0))]
+    heap.pop()
+    for i in range(n):
+        r = i // width
+        c = i - r * width
+        if not seed[r, c]:
+            continue
+        root[i] = i
+        basin[i] = labels[r, c]
+        length[i] = 0.0
+        lowest[i] = distance[r, c]
+        for k in range(8):
+            rr = r + _NEIGHBOUR_ROWS[k]
+            cc = c + _NEIGHBOUR_COLS[k]
+            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] and not seed[rr, cc]:
+                heapq.heappush(heap, (-lowest[i], 0.0, np.int64(i)))
+                break
+    while len(heap) > 0:
+        key, d, i = heapq.heappop(heap)
+        if -key < lowest[i] or (-key == lowest[i] and d > length[i]):
+            continue
+        r = i // width
+        c = i - r * width
+        for k in range(8):
+            rr = r + _NEIGHBOUR_ROWS[k]
+            cc = c + _NEIGHBOUR_COLS[k]
+            if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                continue
+            if not passable[rr, cc] or seed[rr, cc]:
+                continue
+            if labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
+                continue
+            j = rr * width + cc
+            nd = d + _NEIGHBOUR_COSTS[k]
+            nb = min(lowest[i], distance[rr, cc])
+            if nb > lowest[j] or (nb == lowest[j] and nd < length[j]):
+                length[j] = nd
+                lowest[j] = nb
+                parent[j] = i
+                root[j] = root[i]
+                basin[j] = basin[i]
+                heapq.heappush(heap, (-nb, nd, np.int64(j)))
+    return parent, root, basin, length, lowest
+
+
+@njit(cache=True)
+def follow_parents(parent, start):
+    """Flat cells from ``start`` along ``parent`` until a cell without one."""
+    count = 1
+    cell = start
+    while parent[cell] >= 0:
+        cell = parent[cell]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    cell = start
+    for k in range(count):
+        out[k] = cell
+        cell = parent[cell]
+    return out
+
+
+@njit(cache=True)
+def shortest_cell_path(passable, sources, targets, window):
+    """A* over 8-neighbour passable cells from any source cell to any target cell.
+
+    Parameters
+    ----------
+    passable : ndarray of bool, shape (H, W)
+    sources, targets : ndarray of int64
+        Flat cell indices (all passable).
+    window : ndarray of int64, shape (4,)
+        ``(row0, col0, row1, col1)``, end-exclusive: the search stays inside.
+
+    Returns
+    -------
+    ndarray of int64
+        Flat cells of a shortest path from a source to a target; empty if
+        there is none inside the window.
+    """
+    return _cell_search(passable, np.zeros(passable.shape), sources, targets, window, False)
+
+
+@njit(cache=True)
+def widest_cell_path(passable, distance, sources, targets, window):
+    """Like :func:`shortest_cell_path`, but the path of highest bottleneck clearance
+    (its least ``distance``), the shorter one among equal bottlenecks."""
+    return _cell_search(passable, distance, sources, targets, window, True)
+
+
+@njit(cache=True)
+def _cell_search(passable, distance, sources, targets, window, widest):
+    height, width = passable.shape
+    r0 = max(window[0], 0)
+    c0 = max(window[1], 0)
+    r1 = min(window[2], height)
+    c1 = min(window[3], width)
+    wh = r1 - r0
+    ww = c1 - c0
+    empty = np.empty(0, dtype=np.int64)
+    if wh <= 0 or ww <= 0:
+        return empty
+    n = wh * ww
+    cost = np.full(n, np.inf)
+    lowest = np.full(n, -1.0)
+    parent = np.full(n, -1, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    is_target = np.zeros(n, dtype=np.bool_)
+    target_rows = np.empty(targets.shape[0], dtype=np.int64)
+    target_cols = np.empty(targets.shape[0], dtype=np.int64)
+    n_targets = 0
+    for t in range(targets.shape[0]):
+        tr = targets[t] // width
+        tc = targets[t] - tr * width
+        if r0 <= tr < r1 and c0 <= tc < c1:
+            is_target[(tr - r0) * ww + (tc - c0)] = True
+            target_rows[n_targets] = tr
+            target_cols[n_targets] = tc
+            n_targets += 1
+    if n_targets == 0:
+        return empty
+    # Keys: (-bottleneck, estimated length, length, cell); the bottleneck
+    # term is 0 for the plain shortest path.
+    heap = [(0.0, 0.0, 0.0, np.int64(0))]
+    heap.pop()
+    for s in range(sources.shape[0]):
+        sr = sources[s] // width
+        sc = sources[s] - sr * width
+        if r0 <= sr < r1 and c0 <= sc < c1:
+            local = (sr - r0) * ww + (sc - c0)
+            if cost[local] > 0.0:
+                cost[local] = 0.0
+                lowest[local] = distance[sr, sc]
+                heapq.heappush(heap, (-lowest[local] if widest else 0.0,
+                                      _octile_to(sr, sc, target_rows, target_cols, n_targets),
+                                      0.0, np.int64(local)))
+    found = -1
+    while len(heap) > 0:
+        _, _, g, i = heapq.heappop(heap)
+        if done[i]:
+            continue
+        done[i] = True
+        if is_target[i]:
+            found = i
+            break
+        lr = i // ww
+        lc = i - lr * ww
+        for k in range(8):
+            rr = lr + _NEIGHBOUR_ROWS[k]
+            cc = lc + _NEIGHBOUR_COLS[k]
+            if rr < 0 or rr >= wh or cc < 0 or cc >= ww:
+                continue
+            if not passable[rr + r0, cc + c0]:
+                continue
+            j = rr * ww + cc
+            if done[j]:
+                continue
+            ng = g + _NEIGHBOUR_COSTS[k]
+            nb = min(lowest[i], distance[rr + r0, cc + c0]) if widest else 0.0
+            if (widest and (nb > lowest[j] or (nb == lowest[j] and ng < cost[j]))) or \
+                    (not widest and ng < cost[j]):
+                cost[j] = ng
+                lowest[j] = nb
+                parent[j] = i
+                h = _octile_to(rr + r0, cc + c0, target_rows, target_cols, n_targets)
+                heapq.heappush(heap, (-nb if widest else 0.0, ng + h, ng, np.int64(j)))
+    if found < 0:
+        return empty
+    count = 1
+    i = found
+    while parent[i] >= 0:
+        i = parent[i]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    i = found
+    for k in range(count - 1, -1, -1):
+        out[k] = (i // ww + r0) * width + (i % ww + c0)
+        i = parent[i]
+    return out
+
+
+@njit(cache=True)
+def _octile_to(r, c, target_rows, target_cols, n_targets):
+    best = np.inf
+    for t in range(n_targets):
+        dr = abs(r - target_rows[t])
+        dc = abs(c - target_cols[t])
+        h = max(dr, dc) + (_SQRT2 - 1.0) * min(dr, dc)
+        if h < best:
+            best = h
+    return best
+
+
+# -- the best achievable clearance ---------------------------------------------
+@njit(cache=True)
+def _find(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
+
+
+@njit(cache=True)
+def bottleneck_clearances(passable, distance, starts, goals):
+    """The max-min clearance over all 8-connected free paths between cell pairs.
+
+    Cells join a union-find in decreasing clearance; a pair's bottleneck is
+    the clearance of the cell whose arrival first connects it.
+
+    Parameters
+    ----------
+    passable : ndarray of bool, shape (H, W)
+    distance : ndarray of float64, shape (H, W)
+    starts, goals : ndarray of int64
+        Flat cell indices of the pairs.
+
+    Returns
+    -------
+    ndarray of float64
+        The bottleneck of each pair, -1 for pairs that are not connected.
+    """
+    height, width = passable.shape
+    n = height * width
+    flat_distance = distance.ravel()
+    flat_passable = passable.ravel()
+    cells = np.flatnonzero(flat_passable)
+    order = cells[np.argsort(-flat_distance[cells], kind="mergesort")]
+    parent = np.arange(n)
+    joined = np.zeros(n, dtype=np.bool_)
+    m = starts.shape[0]
+    result = np.full(m, -1.0)
+    # Queries wait on both of their cells having joined.
+    pending = np.ones(m, dtype=np.bool_)
+    for k in range(m):
+        if not flat_passable[starts[k]] or not flat_passable[goals[k]]:
+            pending[k] = False
+    k = 0
+    while k < order.shape[0]:
+        level = flat_distance[order[k]]
+        end = k
+        while end < order.shape[0] and flat_distance[order[end]] == level:
+            i = order[end]
+            joined[i] = True
+            r = i // width
+            c = i - r * width
+            for d in range(8):
+                rr = r + _NEIGHBOUR_ROWS[d]
+                cc = c + _NEIGHBOUR_COLS[d]
+                if 0 <= rr < height and 0 <= cc < width:
+                    j = rr * width + cc
+                    if joined[j]:
+                        a = _find(parent, i)
+                        b = _find(parent, j)
+                        if a != b:
+                            parent[max(a, b)] = min(a, b)
+            end += 1
+        for q in range(m):
+            if pending[q] and joined[starts[q]] and joined[goals[q]]:
+                if _find(parent, starts[q]) == _find(parent, goals[q]):
+                    result[q] = level
+                    pending[q] = False
+        k = end
+    return result
