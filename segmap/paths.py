@@ -1,0 +1,729 @@
+"""Clearance-optimal paths from the mean-shift's convergence paths (paper Sec. 3.3).
+
+Every safe working cell's chain of mean-shift steps climbs to its basin's
+mode: that chain, mapped to world coordinates, is the cell's *convergence
+path*. A map cell that only the fill labelled first takes the shortest free
+path, inside its basin, to the basin's safe cells (:func:`descent_field`).
+Together these make each labelled cell's *ascent* to its basin's mode.
+
+* The path of a basin edge: the ascent of the best border cell on one side,
+  reversed, the step across the border, and the ascent of its neighbour on
+  the other side: mode to mode through the passage.
+* A region edge: the region centre (the mode of its densest basin) to the
+  border basin inside the region, the crossing, and on to the other centre.
+* A route between two free points: the start's ascent, the basin edges of
+  the best route on the basin graph (by length, or by a clearance-weighted
+  cost), and the goal's ascent reversed. Where a path climbs to a mode and
+  comes straight back down the same chain, the retrace is cut at the cell
+  where the two chains meet (``through_modes=False``, the default); the
+  region sequence is unchanged by that.
+
+Every path is then cleaned: repeated and collinear points are dropped, every
+segment is checked at the map's full resolution, and a segment that is not
+free is replaced by the shortest free path between its ends.
+"""
+
+import hashlib
+import io
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from .errors import SegmapError
+from .graph import DECIMALS, border_pairs
+from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
+                            follow_parents, point_clearances, polyline_clearances,
+                            pull_keeping_clearance, widest_cell_path)
+
+COSTS = ("length", "clearance")
+ROUTING_FILE = "routing.npz"
+ROUTING_FORMAT = 1
+#: Cells around a segment that a repair searches first, before the whole map.
+REPAIR_MARGIN = 24
+#: A segment whose least clearance is below this fraction of its two ends'
+#: is replaced by the widest free path between them.
+GRAZING_RATIO = 0.9
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """A cleaned path in world metres.
+
+    Attributes
+    ----------
+    poses : ndarray of float64, shape (n, 2)
+        World ``(x, y)`` of each pose.
+    rows, cols : ndarray of float64
+        The same poses as fractional map cells.
+    length_m : float
+    min_clearance_m : float
+        The least clearance (distance to the nearest obstacle cell) of the
+        map cells the path passes through.
+    regions : list of int
+        Region ids in the order the path visits them.
+    basins : list of int
+        Basins in the order the path visits them.
+    """
+
+    poses: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    length_m: float
+    min_clearance_m: float
+    regions: list
+    basins: list
+
+    def to_dict(self, start=None, goal=None):
+        """The route record of ``segmap path``."""
+        record = {}
+        if start is not None:
+            record["start"] = [round(float(v), DECIMALS) for v in start]
+            record["goal"] = [round(float(v), DECIMALS) for v in goal]
+        record.update({"frame_id": "map", "length_m": round(self.length_m, DECIMALS),
+                       "min_clearance_m": round(self.min_clearance_m, DECIMALS),
+                       "regions": [int(r) for r in self.regions],
+                       "poses": _rounded_poses(self.poses)})
+        return record
+
+
+@dataclass(frozen=True, eq=False)
+class _Ascent:
+    # A labelled map cell's way up to its basin's mode: free-space points first
+    # (already pulled taut), then the working cells of the convergence chain.
+    head_rows: np.ndarray
+    head_cols: np.ndarray
+    chain: np.ndarray
+
+
+class Planner:
+    """Routes and edge paths over one segmentation.
+
+    Build it with :meth:`from_segmentation` or :meth:`from_folder`; the
+    per-cell fields (descent, chain lengths) are computed once, so a query
+    only follows chains and checks the few segments of its own path.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    passable : ndarray of bool, shape grid.shape
+    distance_m : ndarray of float64, shape grid.shape
+    basin_labels : ndarray of int32, shape grid.shape
+    region_of_basin : ndarray of int32, shape (n_basins,)
+    representative : ndarray of int64, shape (n_regions,)
+        The basin whose mode is each region's centre (region ``k`` at ``k - 1``).
+    factor : int
+        Map cells per working cell.
+    working_shape : tuple of int
+    next_cell, steps, basin_of_cell, basin_mode : ndarray
+        The mean-shift's successors, steps to the mode, basin per working
+        cell and mode per basin (see :class:`segmap.meanshift.MeanShift`).
+    """
+
+    def __init__(self, grid, passable, distance_m, basin_labels, region_of_basin, representative,
+                 factor, working_shape, next_cell, steps, basin_of_cell, basin_mode):
+        self.grid = grid
+        self.passable = np.ascontiguousarray(passable, dtype=bool)
+        self.distance_m = np.ascontiguousarray(distance_m, dtype=np.float64)
+        self.basin_labels = np.ascontiguousarray(basin_labels, dtype=np.int32)
+        self.region_of_basin = np.asarray(region_of_basin, dtype=np.int32)
+        self.representative = np.asarray(representative, dtype=np.int64)
+        self.factor = int(factor)
+        self.working_shape = tuple(int(v) for v in working_shape)
+        self.next_cell = np.ascontiguousarray(next_cell, dtype=np.int64)
+        self.steps = np.ascontiguousarray(steps, dtype=np.int64)
+        self.basin_of_cell = np.asarray(basin_of_cell, dtype=np.int32)
+        self.basin_mode = np.asarray(basin_mode, dtype=np.int64)
+        self._prepare()
+
+    # -- construction -------------------------------------------------------
+    @classmethod
+    def from_segmentation(cls, segmentation):
+        """The planner of a :class:`segmap.api.Segmentation`."""
+        ms, working = segmentation.mean_shift, segmentation.working
+        return cls(segmentation.grid, segmentation.passable, segmentation.distance_m,
+                   segmentation.basin_labels, segmentation.region_of_basin,
+                   representative_basins(segmentation), working.factor, working.shape,
+                   ms.next_cell, ms.steps, ms.basin_of_cell, ms.basin_mode)
+
+    @classmethod
+    def from_folder(cls, folder, grid):
+        """The planner of a previous run's output folder, for the map it was made from.
+
+        Parameters
+        ----------
+        folder : path
+            ``OUT/<stem>`` holding ``segmentation.json`` and ``routing.npz``.
+        grid : OccupancyGrid
+            The map, loaded as it was for that run.
+
+        Raises
+        ------
+        SegmapError
+            When a file is missing or unreadable, or the map is not the one the
+            folder was made from.
+        """
+        folder = Path(folder)
+        record = _read_record(folder)
+        arrays = _read_routing(folder / ROUTING_FILE)
+        if str(arrays["fingerprint"]) != grid_fingerprint(grid):
+            raise SegmapError(f"was made from another map, or the map was loaded with other "
+                              f"options (resolution, thresholds, crop) than this one", folder)
+        from .params import from_mapping
+
+        params = from_mapping(record.get("params", {}), folder / "segmentation.json")
+        passable = _passable(grid, params)
+        return cls(grid, passable, distance_to_obstacles_m(passable, grid.resolution),
+                   arrays["basin_labels"], arrays["region_of_basin"], arrays["representative"],
+                   int(arrays["factor"]), tuple(arrays["working_shape"]), arrays["next_cell"],
+                   arrays["steps"], arrays["basin_of_cell"], arrays["basin_mode"])
+
+    def _prepare(self):
+        height, width = self.grid.shape
+        self.alive = self.region_of_basin > 0
+        basin = self.basin_labels
+        live_labels = np.where((basin >= 0) & self.alive[np.maximum(basin, 0)], basin, -1)
+        self.live_labels = np.ascontiguousarray(live_labels, dtype=np.int32)
+        self.working_of_map = self._working_index_of_map_cells()
+        working_basin = self.basin_of_cell[self.working_of_map].reshape(self.grid.shape)
+        seed = (self.passable & (working_basin >= 0)
+                & self.alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
+        self.pose_rows, self.pose_cols = self._working_poses()
+        (self.descent_parent, self.descent_root, self.descent_basin,
+         self.descent_length, self.descent_lowest) = descent_field(
+            self.passable, self.live_labels, np.ascontiguousarray(seed), self.distance_m)
+        self.chain_length, self.chain_lowest = chain_measures(
+            self.next_cell, self.steps, self.pose_rows, self.pose_cols,
+            self.passable, self.distance_m)
+        self.basin_graph = self._basin_graph()
+
+    def _working_index_of_map_cells(self):
+        height, width = self.grid.shape
+        rows = np.arange(height) // self.factor
+        cols = np.arange(width) // self.factor
+        return (rows[:, None] * self.working_shape[1] + cols[None, :]).ravel()
+
+    def _working_poses(self):
+        # A working cell's pose is its centre; where that point is not free
+        # (an obstacle left out by despeckling), the clearest free cell of the
+        # block stands in for it.
+        n = self.working_shape[0] * self.working_shape[1]
+        rows, cols = np.divmod(np.arange(n, dtype=np.int64), self.working_shape[1])
+        half = (self.factor - 1) / 2.0
+        pose_rows = rows * self.factor + half
+        pose_cols = cols * self.factor + half
+        used = self.steps >= 0
+        clear = point_clearances(self.passable, self.distance_m, pose_rows[used], pose_cols[used])
+        blocked = np.flatnonzero(used)[clear < 0]
+        if blocked.size:
+            pose_rows, pose_cols = pose_rows.copy(), pose_cols.copy()
+            best = self._clearest_map_cell_of(blocked)
+            ok = best >= 0
+            pose_rows[blocked[ok]], pose_cols[blocked[ok]] = np.divmod(best[ok], self.grid.shape[1])
+        return pose_rows.astype(np.float64), pose_cols.astype(np.float64)
+
+    def _clearest_map_cell_of(self, working_cells):
+        height, width = self.grid.shape
+        rows, cols = np.divmod(working_cells, self.working_shape[1])
+        offsets = np.arange(self.factor)
+        cand_r = (rows * self.factor)[:, None, None] + offsets[None, :, None]
+        cand_c = (cols * self.factor)[:, None, None] + offsets[None, None, :]
+        cand_r, cand_c = np.broadcast_arrays(cand_r, cand_c)
+        inside = (cand_r < height) & (cand_c < width)
+        flat = np.where(inside, cand_r * width + np.minimum(cand_c, width - 1), 0)
+        score = np.where(inside & self.passable.ravel()[flat], self.distance_m.ravel()[flat], -1.0)
+        score = score.reshape(len(working_cells), -1)
+        pick = np.argmax(score, axis=1)
+        best = flat.reshape(len(working_cells), -1)[np.arange(len(working_cells)), pick]
+        return np.where(score.max(axis=1) > 0, best, -1)
+
+    # -- ascent measures ---------------------------------------------------------
+    def _ascent_measures(self, cells):
+        # Length (map cells) and least clearance of the ascents of map cells,
+        # without building them: the descent plus the root seed's chain.
+        roots = self.descent_root[cells]
+        width = self.grid.shape[1]
+        working = self.working_of_map[roots]
+        root_r, root_c = np.divmod(roots, width)
+        hop = np.hypot(self.pose_rows[working] - root_r, self.pose_cols[working] - root_c)
+        length = self.descent_length[cells] + hop + self.chain_length[working]
+        lowest = np.minimum(self.descent_lowest[cells], self.chain_lowest[working])
+        return length, lowest
+
+    def _basin_graph(self):
+        resolution = self.grid.resolution
+        graph = nx.Graph()
+        for basin in np.flatnonzero(self.alive).tolist():
+            graph.add_node(basin, region=int(self.region_of_basin[basin]))
+        borders = border_pairs(self.live_labels, self.distance_m)
+        if borders["a"].size == 0:
+            self.basin_borders = borders
+            return graph
+        len_a, low_a = self._ascent_measures(borders["cell_a"])
+        len_b, low_b = self._ascent_measures(borders["cell_b"])
+        width = self.grid.shape[1]
+        ra, ca = np.divmod(borders["cell_a"], width)
+        rb, cb = np.divmod(borders["cell_b"], width)
+        length_m = (len_a + np.hypot(ra - rb, ca - cb) + len_b) * resolution
+        lowest = np.minimum(np.minimum(low_a, low_b), borders["clearance"])
+        usable = np.isfinite(length_m)
+        cost = length_m / np.maximum(lowest, resolution)
+        for k in np.flatnonzero(usable).tolist():
+            graph.add_edge(int(borders["a"][k]), int(borders["b"][k]), index=k,
+                           length=float(length_m[k]), clearance=float(cost[k]))
+        self.basin_borders = borders
+        return graph
+
+    # -- building paths ----------------------------------------------------------
+    def _ascent(self, cell):
+        """The ascent of labelled map cell ``cell`` (flat index)."""
+        width = self.grid.shape[1]
+        cells = follow_parents(self.descent_parent, cell)
+        rows, cols = np.divmod(cells, width)
+        chain = chain_of(self.next_cell, self.steps, self.working_of_map[cells[-1]])
+        head_r = np.append(rows.astype(np.float64), self.pose_rows[chain[0]])
+        head_c = np.append(cols.astype(np.float64), self.pose_cols[chain[0]])
+        if head_r.shape[0] > 2:
+            keep = pull_keeping_clearance(self.passable, self.distance_m, head_r, head_c)
+            head_r, head_c = head_r[keep], head_c[keep]
+        return _Ascent(head_r[:-1], head_c[:-1], chain)
+
+    def _mode_ascent(self, basin):
+        chain = np.array([self.basin_mode[basin]], dtype=np.int64)
+        return _Ascent(np.zeros(0), np.zeros(0), chain)
+
+    def _visit(self, entry, leave, through_modes):
+        # Up ``entry`` to where it meets ``leave``, then down ``leave``.
+        meet_in, meet_out = entry.chain.shape[0] - 1, leave.chain.shape[0] - 1
+        if not through_modes:
+            shared = np.isin(entry.chain, leave.chain)
+            meet_in = int(np.argmax(shared))
+            meet_out = int(np.flatnonzero(leave.chain == entry.chain[meet_in])[0])
+        up = entry.chain[:meet_in + 1]
+        down = leave.chain[:meet_out][::-1]
+        rows = np.concatenate([entry.head_rows, self.pose_rows[up], self.pose_rows[down],
+                               leave.head_rows[::-1]])
+        cols = np.concatenate([entry.head_cols, self.pose_cols[up], self.pose_cols[down],
+                               leave.head_cols[::-1]])
+        return rows, cols
+
+    def _raw_path(self, basins, entry, leave, through_modes):
+        # Poses of a walk through ``basins`` (consecutive ones adjacent),
+        # entering the first by ``entry`` and leaving the last by ``leave``.
+        pieces_r, pieces_c = [], []
+        for k, basin in enumerate(basins):
+            if k > 0:
+                entry = self._ascent(self._crossing_cell(basins[k - 1], basin)[1])
+            out = leave if k == len(basins) - 1 else \
+                self._ascent(self._crossing_cell(basin, basins[k + 1])[0])
+            rows, cols = self._visit(entry, out, through_modes)
+            pieces_r.append(rows)
+            pieces_c.append(cols)
+        return np.concatenate(pieces_r), np.concatenate(pieces_c)
+
+    def _crossing_cell(self, basin, other):
+        # (cell in ``basin``, cell in ``other``) of the best border crossing.
+        k = self.basin_graph.edges[basin, other]["index"]
+        a, ca, cb = self.basin_borders["a"][k], self.basin_borders["cell_a"][k], \
+            self.basin_borders["cell_b"][k]
+        return (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
+
+    def _finish(self, rows, cols, basins, taut=False):
+        rows, cols = self.clean(rows, cols)
+        if taut and rows.shape[0] > 2:
+            keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
+            rows, cols = rows[keep], cols[keep]
+        clearance = polyline_clearances(self.passable, self.distance_m, rows, cols)
+        if rows.shape[0] == 1:
+            clearance = point_clearances(self.passable, self.distance_m, rows, cols)
+        length = float(np.hypot(np.diff(rows), np.diff(cols)).sum()) * self.grid.resolution
+        x, y = self.grid.cell_to_world(rows, cols)
+        regions = _without_repeats([int(self.region_of_basin[b]) for b in basins])
+        return Route(poses=np.stack([x, y], axis=1), rows=rows, cols=cols, length_m=length,
+                     min_clearance_m=float(clearance.min()) if clearance.size else 0.0,
+                     regions=regions, basins=[int(b) for b in basins])
+
+    def clean(self, rows, cols):
+        """Drop repeated and collinear points; replace segments that are not free,
+        or that pass much closer to an obstacle than both of their ends.
+
+        A mean-shift step is a straight line through safe working cells, and a
+        cell can be safe (its smoothed clearance high) a few cells from a thin
+        wall, so a step can graze a door jamb. Such a segment, and any segment
+        that is not free at full resolution, is replaced by the widest free
+        path between its ends (highest least clearance, then shortest),
+        pulled taut without lowering its clearance.
+
+        Parameters
+        ----------
+        rows, cols : ndarray of float64
+            A polyline in fractional map cells whose points are all free.
+
+        Returns
+        -------
+        rows, cols : ndarray of float64
+            A polyline with the same ends whose every segment is free at full
+            resolution.
+        """
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        cols = np.ascontiguousarray(cols, dtype=np.float64)
+        keep = drop_collinear(rows, cols)
+        rows, cols = rows[keep], cols[keep]
+        if rows.shape[0] < 2:
+            return rows, cols
+        clearance = polyline_clearances(self.passable, self.distance_m, rows, cols)
+        at_points = point_clearances(self.passable, self.distance_m, rows, cols)
+        ends = np.minimum(at_points[:-1], at_points[1:])
+        grazing = clearance < GRAZING_RATIO * ends - 1e-12
+        to_fix = np.flatnonzero((clearance < 0) | grazing)
+        if to_fix.size == 0:
+            return rows, cols
+        out_r, out_c = [rows[:to_fix[0] + 1]], [cols[:to_fix[0] + 1]]
+        for n, k in enumerate(to_fix.tolist()):
+            detour_r, detour_c = self._free_detour(rows[k], cols[k], rows[k + 1], cols[k + 1])
+            if clearance[k] >= 0:
+                # A grazing segment is kept when the detour is no clearer.
+                detour_clearance = polyline_clearances(self.passable, self.distance_m,
+                                                       detour_r, detour_c).min()
+                if detour_clearance <= clearance[k]:
+                    detour_r, detour_c = rows[k:k + 2], cols[k:k + 2]
+            out_r.append(detour_r[1:])
+            out_c.append(detour_c[1:])
+            stop = to_fix[n + 1] + 1 if n + 1 < to_fix.size else rows.shape[0]
+            out_r.append(rows[k + 2:stop])
+            out_c.append(cols[k + 2:stop])
+        rows, cols = np.concatenate(out_r), np.concatenate(out_c)
+        keep = drop_collinear(rows, cols)
+        return rows[keep], cols[keep]
+
+    def _free_detour(self, r0, c0, r1, c1):
+        # The widest free path between two free points, via the centres of
+        # cells that hold them, pulled taut without lowering its clearance.
+        sources = self._cells_holding(r0, c0)
+        targets = self._cells_holding(r1, c1)
+        if sources.size == 0 or targets.size == 0:
+            raise SegmapError(f"internal: a path point ({r0}, {c0}) or ({r1}, {c1}) is not free")
+        height, width = self.grid.shape
+        span = int(max(abs(r1 - r0), abs(c1 - c0)))
+        margin = max(REPAIR_MARGIN, span)
+        windows = [np.array([min(r0, r1) - margin, min(c0, c1) - margin,
+                             max(r0, r1) + margin + 2, max(c0, c1) + margin + 2], dtype=np.int64),
+                   np.array([0, 0, height, width], dtype=np.int64)]
+        for window in windows:
+            cells = widest_cell_path(self.passable, self.distance_m, sources, targets, window)
+            if cells.size:
+                break
+        else:
+            raise SegmapError(f"internal: no free path between ({r0}, {c0}) and ({r1}, {c1})")
+        cell_r, cell_c = np.divmod(cells, width)
+        rows = np.concatenate([[r0], cell_r.astype(np.float64), [r1]])
+        cols = np.concatenate([[c0], cell_c.astype(np.float64), [c1]])
+        keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
+        return rows[keep], cols[keep]
+
+    def _cells_holding(self, r, c):
+        height, width = self.grid.shape
+        rows = np.unique([int(np.floor(r + 0.5)), int(np.ceil(r - 0.5))])
+        cols = np.unique([int(np.floor(c + 0.5)), int(np.ceil(c - 0.5))])
+        rr, cc = np.meshgrid(rows, cols, indexing="ij")
+        rr, cc = rr.ravel(), cc.ravel()
+        inside = (rr >= 0) & (rr < height) & (cc >= 0) & (cc < width)
+        rr, cc = rr[inside], cc[inside]
+        ok = self.passable[rr, cc]
+        return (rr[ok] * width + cc[ok]).astype(np.int64)
+
+    # -- public queries ------------------------------------------------------------
+    def convergence_path(self, row, col):
+        """The ascent of map cell ``(row, col)`` to its basin's mode, as a Route."""
+        cell = self._labelled_cell(row, col, "cell")
+        ascent = self._ascent(cell)
+        basin = int(self.descent_basin[cell])
+        rows, cols = self._visit(ascent, self._mode_ascent(basin), through_modes=True)
+        return self._finish(rows, cols, [basin])
+
+    def basin_route(self, source, target, cost="length"):
+        """Basins from ``source`` to ``target`` along the cheapest walk of the basin graph.
+
+        The search always runs from the lower basin index and the answer is
+        reversed when needed, so a route and its reverse take the same basins.
+        """
+        if cost not in COSTS:
+            raise SegmapError(f"cost must be one of {', '.join(COSTS)}, got {cost!r}")
+        low, high = sorted((int(source), int(target)))
+        try:
+            walk = nx.dijkstra_path(self.basin_graph, low, high, weight=cost)
+        except nx.NetworkXNoPath:
+            return None
+        return walk if low == source else walk[::-1]
+
+    def route(self, start, goal, cost="clearance", through_modes=False):
+        """A route between two world points.
+
+        Parameters
+        ----------
+        start, goal : tuple of float
+            World ``(x, y)`` in metres.
+        cost : {"length", "clearance"}
+            What the route minimises over the basin graph: the length of the
+            edge paths, or their length divided by their least clearance (so
+            narrow passages cost more).
+        through_modes : bool
+            Keep the climb to each basin's mode and back as the paper draws
+            it, instead of cutting it where the two chains meet.
+
+        Returns
+        -------
+        Route
+
+        Raises
+        ------
+        SegmapError
+            When a point is outside the map, in an obstacle or unknown space,
+            in free space no region reaches, or the two are not connected.
+        """
+        start_cell = self._query_cell(start, "start")
+        goal_cell = self._query_cell(goal, "goal")
+        source, target = int(self.descent_basin[start_cell]), int(self.descent_basin[goal_cell])
+        basins = self.basin_route(source, target, cost)
+        if basins is None:
+            raise SegmapError(f"no route from start ({_xy(start)}) to goal ({_xy(goal)}): "
+                              "they lie in parts of the free space that do not connect")
+        rows, cols = self._raw_path(basins, self._ascent(start_cell), self._ascent(goal_cell),
+                                    through_modes)
+        start_r, start_c = self.grid.world_to_fractional_cell(*start)
+        goal_r, goal_c = self.grid.world_to_fractional_cell(*goal)
+        rows = np.concatenate([[start_r], rows, [goal_r]])
+        cols = np.concatenate([[start_c], cols, [goal_c]])
+        return self._finish(rows, cols, basins, taut=not through_modes)
+
+    def region_crossings(self):
+        """For each pair of touching regions, the basin crossing of highest clearance.
+
+        Returns
+        -------
+        list of dict
+            ``a < b`` (region ids), ``basin_a``, ``basin_b``, ``cell_a``,
+            ``cell_b`` (flat map cells of the crossing), ``clearance`` and
+            ``border_cells`` (cells of either region touching the other),
+            sorted by ``(a, b)``.
+        """
+        region_labels = np.where(self.live_labels >= 0,
+                                 self.region_of_basin[np.maximum(self.live_labels, 0)] - 1, -1)
+        regions = border_pairs(region_labels, self.distance_m)
+        borders = self.basin_borders
+        ra = self.region_of_basin[borders["a"]]
+        rb = self.region_of_basin[borders["b"]]
+        crossings = []
+        for k in range(regions["a"].size):
+            a, b = int(regions["a"][k]) + 1, int(regions["b"][k]) + 1
+            between = np.flatnonzero(((ra == a) & (rb == b)) | ((ra == b) & (rb == a)))
+            between = between[np.isfinite([self._edge_length(i) for i in between])]
+            if between.size == 0:
+                continue
+            best = between[np.lexsort((between, -borders["clearance"][between]))[0]]
+            flip = ra[best] != a
+            crossings.append({
+                "a": a, "b": b,
+                "basin_a": int(borders["b"][best] if flip else borders["a"][best]),
+                "basin_b": int(borders["a"][best] if flip else borders["b"][best]),
+                "cell_a": int(borders["cell_b"][best] if flip else borders["cell_a"][best]),
+                "cell_b": int(borders["cell_a"][best] if flip else borders["cell_b"][best]),
+                "clearance": float(borders["clearance"][best]),
+                "border_cells": int(regions["border_cells"][k])})
+        return crossings
+
+    def _edge_length(self, index):
+        a, b = int(self.basin_borders["a"][index]), int(self.basin_borders["b"][index])
+        if not self.basin_graph.has_edge(a, b):
+            return np.inf
+        return self.basin_graph.edges[a, b]["length"]
+
+    def region_edge_path(self, region_a, region_b, through_modes=False):
+        """The path of a region edge: centre of ``region_a`` -> passage -> centre of ``region_b``.
+
+        Inside each region the path follows the region's own basins (shortest
+        by length) from the centre's basin to the basin of the crossing.
+        """
+        crossing = next((c for c in self.region_crossings_cached()
+                         if (c["a"], c["b"]) == tuple(sorted((region_a, region_b)))), None)
+        if crossing is None:
+            raise SegmapError(f"regions {region_a} and {region_b} do not touch")
+        if crossing["a"] != region_a:
+            crossing = {**crossing, "basin_a": crossing["basin_b"], "basin_b": crossing["basin_a"]}
+        inside_a = self._walk_inside(region_a, int(self.representative[region_a - 1]),
+                                     crossing["basin_a"])
+        inside_b = self._walk_inside(region_b, crossing["basin_b"],
+                                     int(self.representative[region_b - 1]))
+        basins = inside_a + inside_b
+        rows, cols = self._raw_path(basins, self._mode_ascent(basins[0]),
+                                    self._mode_ascent(basins[-1]), through_modes)
+        return self._finish(rows, cols, basins)
+
+    def region_crossings_cached(self):
+        if not hasattr(self, "_crossings"):
+            self._crossings = self.region_crossings()
+        return self._crossings
+
+    def _walk_inside(self, region, source, target):
+        members = [b for b in self.basin_graph.nodes if self.basin_graph.nodes[b]["region"] == region]
+        low, high = sorted((source, target))
+        walk = nx.dijkstra_path(self.basin_graph.subgraph(members), low, high, weight="length")
+        return walk if low == source else walk[::-1]
+
+    # -- query checks ----------------------------------------------------------------
+    def _query_cell(self, point, name):
+        x, y = (float(v) for v in point)
+        row, col = self.grid.world_to_cell(x, y)
+        row, col = int(row), int(col)
+        if not bool(self.grid.contains(row, col)):
+            raise SegmapError(f"{name} ({_xy(point)}) is outside the map")
+        if not self.passable[row, col]:
+            raise SegmapError(f"{name} ({_xy(point)}) is in an obstacle or in unknown space")
+        cell = row * self.grid.shape[1] + col
+        if self.descent_basin[cell] < 0:
+            raise SegmapError(f"{name} ({_xy(point)}) is in free space that no region reaches")
+        return cell
+
+    def _labelled_cell(self, row, col, name):
+        row, col = int(row), int(col)
+        if not bool(self.grid.contains(row, col)) or not self.passable[row, col] \
+                or self.descent_basin[row * self.grid.shape[1] + col] < 0:
+            raise SegmapError(f"{name} ({row}, {col}) is not in free space that a region reaches")
+        return row * self.grid.shape[1] + col
+
+
+def _xy(point):
+    return ", ".join(f"{float(v):g}" for v in point)
+
+
+def _without_repeats(values):
+    out = []
+    for value in values:
+        if not out or out[-1] != value:
+            out.append(value)
+    return out
+
+
+def _rounded_poses(poses):
+    return [[round(float(x), DECIMALS), round(float(y), DECIMALS)] for x, y in poses]
+
+
+def representative_basins(segmentation):
+    """The basin whose mode is each region's centre (the region's densest basin)."""
+    ms, working = segmentation.mean_shift, segmentation.working
+    out = np.zeros(len(segmentation.regions), dtype=np.int64)
+    for k, region in enumerate(segmentation.regions):
+        basins = np.asarray(region.basins, dtype=np.int64)
+        rows, cols = working.cell_centres(ms.basin_mode[basins])
+        out[k] = basins[int(np.argmin(np.hypot(rows - region.row, cols - region.col)))]
+    return out
+
+
+# -- paths.json ------------------------------------------------------------------------
+def paths_record(segmentation, planner=None):
+    """The content of ``paths.json``: every region edge's path in world metres."""
+    planner = planner or Planner.from_segmentation(segmentation)
+    grid = segmentation.grid
+    edges = []
+    for crossing in planner.region_crossings_cached():
+        path = planner.region_edge_path(crossing["a"], crossing["b"])
+        edges.append({"from": crossing["a"], "to": crossing["b"],
+                      "length_m": round(path.length_m, DECIMALS),
+                      "min_clearance_m": round(path.min_clearance_m, DECIMALS),
+                      "poses": _rounded_poses(path.poses)})
+    return {"frame_id": "map", "resolution": grid.resolution,
+            "origin": [float(v) for v in grid.origin], "edges": edges}
+
+
+def paths_json_bytes(segmentation, planner=None):
+    """``paths.json`` as UTF-8 bytes."""
+    record = paths_record(segmentation, planner)
+    return (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
+
+
+# -- routing.npz: what `segmap path --segmentation` needs ------------------------------
+def grid_fingerprint(grid):
+    """A digest of the cells, resolution, origin and crop window of a grid."""
+    digest = hashlib.sha256()
+    digest.update(np.ascontiguousarray(grid.cells, dtype=np.uint8).tobytes())
+    digest.update(json.dumps([list(grid.shape), float(grid.resolution),
+                              [float(v) for v in grid.origin],
+                              None if grid.window is None else [int(v) for v in grid.window]]
+                             ).encode())
+    return digest.hexdigest()
+
+
+def routing_npz_bytes(segmentation):
+    """``routing.npz``: the arrays a planner needs that the map and parameters do not give.
+
+    Written as a zip with fixed timestamps, so the same segmentation always
+    gives the same bytes; ``numpy.load`` reads it.
+    """
+    ms, working = segmentation.mean_shift, segmentation.working
+    arrays = {
+        "format": np.array(ROUTING_FORMAT, dtype=np.int64),
+        "fingerprint": np.array(grid_fingerprint(segmentation.grid)),
+        "factor": np.array(working.factor, dtype=np.int64),
+        "working_shape": np.array(working.shape, dtype=np.int64),
+        "basin_labels": np.ascontiguousarray(segmentation.basin_labels, dtype=np.int32),
+        "region_of_basin": np.asarray(segmentation.region_of_basin, dtype=np.int32),
+        "representative": representative_basins(segmentation),
+        "next_cell": np.asarray(ms.next_cell, dtype=np.int64),
+        "steps": np.asarray(ms.steps, dtype=np.int64),
+        "basin_of_cell": np.asarray(ms.basin_of_cell, dtype=np.int32),
+        "basin_mode": np.asarray(ms.basin_mode, dtype=np.int64),
+    }
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, array in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, array, allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, member.getvalue())
+    return buffer.getvalue()
+
+
+def _read_routing(path):
+    if not path.is_file():
+        raise SegmapError(f"no {ROUTING_FILE} here: segment the map again with this version "
+                          "of segmap", path.parent)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
+        raise SegmapError(f"cannot read: {error}", path) from None
+    if int(arrays.get("format", -1)) != ROUTING_FORMAT:
+        raise SegmapError("was written by another version of segmap; segment the map again", path)
+    return arrays
+
+
+def _read_record(folder):
+    path = folder / "segmentation.json"
+    if not folder.is_dir():
+        raise SegmapError("no such folder", folder)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SegmapError("no segmentation.json here: not a segmentation folder", folder) from None
+    except (OSError, ValueError) as error:
+        raise SegmapError(f"cannot read: {error}", path) from None
+
+
+def _passable(grid, params):
+    from .api import passable_cells
+
+    return passable_cells(grid, params)
+
+
+def distance_to_obstacles_m(passable, resolution):
+    """Distance (metres) of every passable cell to the nearest other cell, the
+    map's border counting as an obstacle: the segmentation's ``distance_m``."""
+    from scipy import ndimage
+
+    padded = np.pad(passable, 1, constant_values=False)
+    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * resolution
