@@ -196,11 +196,6 @@ def _is_plain(value):
         isinstance(value, (list, tuple)) and all(isinstance(v, (str, int, float, bool)) for v in value))
 
 
-#: Extra per-segmentation outputs: callables (segmentation, folder) -> {file name: bytes}.
-#: The graph and path stages register theirs here.
-EXTRA_OUTPUTS = []
-
-
 def render_outputs(segmentation, include_timings=True):
     """Every output file of a segmentation, as ``{file name: bytes}``, in writing order."""
     grid = segmentation.grid
@@ -213,8 +208,16 @@ def render_outputs(segmentation, include_timings=True):
         "regions.png": png_bytes(regions_rgb(labels, cells)),
         "overlay.png": png_bytes(overlay_rgb(labels, cells, centres)),
     }
-    for extra in EXTRA_OUTPUTS:
-        files.update(extra(segmentation))
+    # The graph, the region outlines, the edge paths and what `segmap path
+    # --segmentation` reloads all come from one planner, built once here.
+    from .graph import geojson_bytes, graphml_bytes, topological_graph
+    from .paths import Planner, paths_json_bytes, routing_npz_bytes
+
+    planner = Planner.from_segmentation(segmentation)
+    files["graph.graphml"] = graphml_bytes(topological_graph(segmentation, planner))
+    files["regions.geojson"] = geojson_bytes(segmentation)
+    files["paths.json"] = paths_json_bytes(segmentation, planner)
+    files["routing.npz"] = routing_npz_bytes(segmentation)
     # Written last, so its presence means the folder is complete.
     record = segmentation_record(segmentation, include_timings)
     files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
