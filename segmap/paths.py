@@ -197,7 +197,7 @@ class Planner:
             self.passable, self.live_labels, np.ascontiguousarray(seed), self.distance_m)
         self.chain_length, self.chain_lowest = chain_measures(
             self.next_cell, self.steps, self.pose_rows, self.pose_cols,
-            self.passable, self.distance_m)
+            self.passable, self.distance_m, self.working_shape[1], float(self.factor))
         self.basin_graph = self._basin_graph()
 
     def _working_index_of_map_cells(self):
@@ -207,23 +207,26 @@ class Planner:
         return (rows[:, None] * self.working_shape[1] + cols[None, :]).ravel()
 
     def _working_poses(self):
-        # A working cell's pose is its centre; where that point is not free
-        # (an obstacle left out by despeckling), the clearest free cell of the
-        # block stands in for it.
+        # A working cell's pose is its centre. Where that point is not free
+        # (clutter the mean-shift looks through), the clearest free cell of
+        # the block stands in for it; a block without one has no pose (NaN)
+        # and paths skip it, the repair taking them around the obstacle.
         n = self.working_shape[0] * self.working_shape[1]
         rows, cols = np.divmod(np.arange(n, dtype=np.int64), self.working_shape[1])
         half = (self.factor - 1) / 2.0
-        pose_rows = rows * self.factor + half
-        pose_cols = cols * self.factor + half
+        pose_rows = (rows * self.factor + half).astype(np.float64)
+        pose_cols = (cols * self.factor + half).astype(np.float64)
         used = self.steps >= 0
         clear = point_clearances(self.passable, self.distance_m, pose_rows[used], pose_cols[used])
         blocked = np.flatnonzero(used)[clear < 0]
         if blocked.size:
-            pose_rows, pose_cols = pose_rows.copy(), pose_cols.copy()
             best = self._clearest_map_cell_of(blocked)
-            ok = best >= 0
-            pose_rows[blocked[ok]], pose_cols[blocked[ok]] = np.divmod(best[ok], self.grid.shape[1])
-        return pose_rows.astype(np.float64), pose_cols.astype(np.float64)
+            found = best >= 0
+            pose_rows[blocked[found]], pose_cols[blocked[found]] = np.divmod(best[found],
+                                                                             self.grid.shape[1])
+            pose_rows[blocked[~found]] = np.nan
+            pose_cols[blocked[~found]] = np.nan
+        return pose_rows, pose_cols
 
     def _clearest_map_cell_of(self, working_cells):
         height, width = self.grid.shape
@@ -258,7 +261,8 @@ class Planner:
         graph = nx.Graph()
         for basin in np.flatnonzero(self.alive).tolist():
             graph.add_node(basin, region=int(self.region_of_basin[basin]))
-        borders = border_pairs(self.live_labels, self.distance_m)
+        # Only free cells can be crossed: clutter labelled with a region is not.
+        borders = border_pairs(np.where(self.passable, self.live_labels, -1), self.distance_m)
         if borders["a"].size == 0:
             self.basin_borders = borders
             return graph
@@ -322,7 +326,9 @@ class Planner:
             rows, cols = self._visit(entry, out, through_modes)
             pieces_r.append(rows)
             pieces_c.append(cols)
-        return np.concatenate(pieces_r), np.concatenate(pieces_c)
+        rows, cols = np.concatenate(pieces_r), np.concatenate(pieces_c)
+        has_pose = ~np.isnan(rows)
+        return rows[has_pose], cols[has_pose]
 
     def _crossing_cell(self, basin, other):
         # (cell in ``basin``, cell in ``other``) of the best border crossing.
@@ -502,6 +508,9 @@ class Planner:
     def region_crossings(self):
         """For each pair of touching regions, the basin crossing of highest clearance.
 
+        Regions touch where their free cells are 8-neighbours (clutter the
+        segmentation labels with a region cannot be crossed).
+
         Returns
         -------
         list of dict
@@ -510,7 +519,7 @@ class Planner:
             ``border_cells`` (cells of either region touching the other),
             sorted by ``(a, b)``.
         """
-        region_labels = np.where(self.live_labels >= 0,
+        region_labels = np.where(self.passable & (self.live_labels >= 0),
                                  self.region_of_basin[np.maximum(self.live_labels, 0)] - 1, -1)
         regions = border_pairs(region_labels, self.distance_m)
         borders = self.basin_borders

@@ -233,12 +233,14 @@ def chain_of(next_cell, steps, start):
 
 
 @njit(cache=True)
-def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance):
+def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor):
     """Length (map cells) and least clearance of every working cell's convergence path.
 
     Cells are taken in increasing number of steps, so each successor is done
-    before the cells that step onto it. Cells without a basin get length
-    ``inf`` and clearance -1.
+    before the cells that step onto it. Lengths run between working cell
+    centres (``safe_width`` working cells a row, ``factor`` map cells each);
+    clearances between poses, NaN poses skipped. Cells without a basin get
+    length ``inf`` and clearance -1.
     """
     n = next_cell.shape[0]
     length = np.full(n, np.inf)
@@ -249,18 +251,26 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance):
         s = steps[cell]
         if s < 0:
             continue
-        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell])
+        nxt = next_cell[cell]
+        # A cell without a pose (NaN: inside clutter) adds no clearance.
+        posed = not np.isnan(pose_rows[cell])
+        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
+            if posed else np.inf
         if s == 0:
             length[cell] = 0.0
-            lowest[cell] = here
+            lowest[cell] = here if posed else distance.max()
             continue
-        nxt = next_cell[cell]
-        dr = pose_rows[nxt] - pose_rows[cell]
-        dc = pose_cols[nxt] - pose_cols[cell]
-        step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
-                                 pose_rows[nxt], pose_cols[nxt])
-        length[cell] = np.sqrt(dr * dr + dc * dc) + length[nxt]
-        lowest[cell] = min(lowest[nxt], step if step >= 0.0 else here)
+        width = safe_width
+        dr = float(nxt // width - cell // width)
+        dc = float(nxt % width - cell % width)
+        step = here
+        if posed and not np.isnan(pose_rows[nxt]):
+            step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
+                                     pose_rows[nxt], pose_cols[nxt])
+            if step < 0.0:
+                step = here
+        length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
+        lowest[cell] = min(lowest[nxt], step)
     return length, lowest
 
 
