@@ -60,7 +60,7 @@ class _Reporter:
               help="Folder that receives one output folder per map, mirroring the inputs' folders, "
                    "and summary.json, summary.csv and index.html.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes (default: the number of cores).")
+              help="Worker processes (default: the number of cores; not used with --scheduler).")
 @parameter_options
 @click.option("--images", is_flag=True,
               help="In folders, also take bare PNG/PGM images (not those a yaml already names).")
