@@ -326,9 +326,7 @@ class Planner:
             rows, cols = self._visit(entry, out, through_modes)
             pieces_r.append(rows)
             pieces_c.append(cols)
-        rows, cols = np.concatenate(pieces_r), np.concatenate(pieces_c)
-        has_pose = ~np.isnan(rows)
-        return rows[has_pose], cols[has_pose]
+        return np.concatenate(pieces_r), np.concatenate(pieces_c)
 
     def _crossing_cell(self, basin, other):
         # (cell in ``basin``, cell in ``other``) of the best border crossing.
@@ -338,7 +336,8 @@ class Planner:
         return (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
 
     def _finish(self, rows, cols, basins, taut=False):
-        rows, cols = self.clean(rows, cols)
+        has_pose = ~np.isnan(rows)
+        rows, cols = self.clean(rows[has_pose], cols[has_pose])
         if taut and rows.shape[0] > 2:
             keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
             rows, cols = rows[keep], cols[keep]
@@ -554,7 +553,9 @@ class Planner:
         """The path of a region edge: centre of ``region_a`` -> passage -> centre of ``region_b``.
 
         Inside each region the path follows the region's own basins (shortest
-        by length) from the centre's basin to the basin of the crossing.
+        by length) from the centre's basin to the basin of the crossing. A
+        centre inside clutter (which the mean-shift looks through) is not
+        free: the path then ends at the last free point of its chain.
         """
         crossing = next((c for c in self.region_crossings_cached()
                          if (c["a"], c["b"]) == tuple(sorted((region_a, region_b)))), None)

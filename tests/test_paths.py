@@ -1,0 +1,347 @@
+"""Convergence paths, edge paths, routes, paths.json and routing.npz (issue 4)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, shared_path
+from segmap.api import segment
+from segmap.errors import SegmapError
+from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.io import load_map
+from segmap.kernels.paths import (bottleneck_clearances, drop_collinear, segment_clearance,
+                                  string_pull)
+from segmap.params import Params
+from segmap.paths import Planner, paths_record, routing_npz_bytes
+from segmap.writers import render_outputs, write_segmentation
+
+from synthetic import box, office, walls_around, with_unknown_border
+
+
+def free_at(passable, rows, cols):
+    """Whether points lie in the closed square of some passable cell (obstacles are open)."""
+    rows, cols = np.asarray(rows, dtype=float), np.asarray(cols, dtype=float)
+    height, width = passable.shape
+    free = np.zeros(rows.shape, dtype=bool)
+    for dr in (-1e-9, 1e-9):
+        for dc in (-1e-9, 1e-9):
+            r = np.floor(rows + dr + 0.5).astype(int)
+            c = np.floor(cols + dc + 0.5).astype(int)
+            inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+            free |= inside & passable[np.clip(r, 0, height - 1), np.clip(c, 0, width - 1)]
+    return free
+
+
+def assert_path_free(passable, rows, cols, samples_per_cell=20):
+    """Every pose free, and every segment free at points sampled densely along it."""
+    rows, cols = np.asarray(rows, dtype=float), np.asarray(cols, dtype=float)
+    assert free_at(passable, rows, cols).all(), "a pose is in an obstacle"
+    for k in range(rows.size - 1):
+        length = np.hypot(rows[k + 1] - rows[k], cols[k + 1] - cols[k])
+        t = np.linspace(0.0, 1.0, max(2, int(length * samples_per_cell) + 2))
+        r = rows[k] + t * (rows[k + 1] - rows[k])
+        c = cols[k] + t * (cols[k + 1] - cols[k])
+        assert free_at(passable, r, c).all(), f"segment {k} crosses an obstacle"
+
+
+def distance_to_polyline(row, col, rows, cols):
+    """Least distance from a point to the segments of a polyline."""
+    start = np.stack([rows[:-1], cols[:-1]], axis=1)
+    step = np.stack([np.diff(rows), np.diff(cols)], axis=1)
+    length2 = np.maximum((step ** 2).sum(axis=1), 1e-18)
+    t = np.clip(((np.array([row, col]) - start) * step).sum(axis=1) / length2, 0.0, 1.0)
+    nearest = start + t[:, None] * step
+    return float(np.hypot(nearest[:, 0] - row, nearest[:, 1] - col).min())
+
+
+def world_to_rows_cols(grid, poses):
+    poses = np.asarray(poses, dtype=float)
+    return grid.world_to_fractional_cell(poses[:, 0], poses[:, 1])
+
+
+def speckled_office():
+    """The office with clutter: single pixels and small tables inside the rooms."""
+    grid = with_unknown_border(office())
+    cells = grid.cells.copy()
+    rng = np.random.default_rng(7)
+    free = np.flatnonzero(cells.ravel() == FREE)
+    cells.ravel()[rng.choice(free, 300, replace=False)] = OCCUPIED
+    for r, c in ((60, 80), (230, 200), (90, 380)):
+        box(cells, r, c, r + 12, c + 16)
+    return OccupancyGrid(cells, grid.resolution, (-5.0, 3.0, 0.3))
+
+
+@pytest.fixture(scope="module")
+def office_case():
+    segmentation = segment(with_unknown_border(office()), Params())
+    return segmentation, Planner.from_segmentation(segmentation)
+
+
+@pytest.fixture(scope="module")
+def speckled_case():
+    segmentation = segment(speckled_office(), Params())
+    return segmentation, Planner.from_segmentation(segmentation)
+
+
+@pytest.fixture(scope="module")
+def benchmark_case():
+    path = shared_path("datasets", "ipa_benchmark", "maps", "office_e.png")
+    segmentation = segment(load_map(path, free_above=250), Params())
+    return segmentation, Planner.from_segmentation(segmentation)
+
+
+CASES = ["office_case", "speckled_case", "benchmark_case"]
+
+
+def random_free_points(segmentation, planner, count, seed):
+    """World points at the centres of random cells that a region reaches."""
+    rng = np.random.default_rng(seed)
+    cells = rng.choice(np.flatnonzero(planner.descent_basin >= 0), count, replace=False)
+    rows, cols = np.divmod(cells, segmentation.grid.shape[1])
+    x, y = segmentation.grid.cell_to_world(rows, cols)
+    return list(zip(x.tolist(), y.tolist()))
+
+
+# -- kernels ------------------------------------------------------------------------
+def test_segment_clearance_treats_obstacles_as_open_squares():
+    passable = np.ones((5, 5), dtype=bool)
+    passable[2, 2] = False
+    distance = np.ones((5, 5))
+    distance[2, 2] = 0.0
+    assert segment_clearance(passable, distance, 2.0, 0.0, 2.0, 4.0) < 0      # through it
+    assert segment_clearance(passable, distance, 1.5, 0.0, 1.5, 4.0) == 1.0   # along its side
+    assert segment_clearance(passable, distance, 1.0, 1.0, 3.0, 3.0) < 0      # across its middle
+    passable[:] = True
+    passable[1, 2] = passable[2, 1] = False
+    # Between two obstacles that touch at a corner: the shared corner is free.
+    assert segment_clearance(passable, distance, 1.0, 1.0, 2.0, 2.0) >= 0
+    assert segment_clearance(passable, distance, -0.4, 0.0, -0.6, 0.0) < 0    # leaves the map
+
+
+def test_drop_collinear_keeps_turns_and_reversals():
+    rows = np.array([0.0, 1.0, 2.0, 2.0, 2.0, 2.0, 1.0])
+    cols = np.array([0.0, 1.0, 2.0, 2.0, 3.0, 4.0, 4.0])
+    keep = drop_collinear(rows, cols)
+    assert keep.tolist() == [0, 2, 5, 6]
+    back = drop_collinear(np.array([0.0, 0.0, 0.0]), np.array([0.0, 3.0, 1.0]))
+    assert back.tolist() == [0, 1, 2]
+
+
+def test_string_pull_stays_free():
+    passable = np.ones((10, 10), dtype=bool)
+    passable[2:8, 5] = False
+    rows = np.array([5.0, 9.0, 9.0, 5.0])
+    cols = np.array([2.0, 2.0, 8.0, 8.0])
+    keep = string_pull(passable, np.ones((10, 10)), rows, cols)
+    assert keep[0] == 0 and keep[-1] == 3 and len(keep) <= 4
+    assert_path_free(passable, rows[keep], cols[keep])
+
+
+def test_bottleneck_is_the_widest_gap():
+    passable = np.ones((9, 9), dtype=bool)
+    passable[4, :] = False
+    passable[4, 1] = True          # a gap of one cell
+    passable[4, 6:8] = True        # a wider gap
+    distance = np.where(passable, 1.0, 0.0)
+    distance[4, 1] = 0.5
+    distance[4, 6:8] = 0.8
+    best = bottleneck_clearances(passable, distance, np.array([0, 0]), np.array([80, 1]))
+    assert best.tolist() == [0.8, 1.0]
+
+
+# -- convergence and edge paths -------------------------------------------------------
+@pytest.mark.parametrize("case", CASES)
+def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):
+    segmentation, planner = request.getfixturevalue(case)
+    record = paths_record(segmentation, planner)
+    grid = segmentation.grid
+    assert record["frame_id"] == "map" and record["resolution"] == grid.resolution
+    assert record["origin"] == list(grid.origin)
+    regions = {r.id: r for r in segmentation.regions}
+    assert record["edges"], "the map has no edge"
+    for edge in record["edges"]:
+        assert set(edge) == {"from", "to", "length_m", "min_clearance_m", "poses"}
+        rows, cols = world_to_rows_cols(grid, edge["poses"])
+        assert_path_free(segmentation.passable, rows, cols)
+        poses = np.asarray(edge["poses"])
+        assert edge["length_m"] == pytest.approx(
+            np.hypot(*np.diff(poses, axis=0).T).sum(), abs=1e-4)
+        assert edge["min_clearance_m"] > 0
+        for end, region_id in ((poses[0], edge["from"]), (poses[-1], edge["to"])):
+            centre = regions[region_id]
+            if not free_at(segmentation.passable, [centre.row], [centre.col])[0]:
+                continue  # a centre inside clutter: the path ends where its chain is free
+            # The centre, or the clearest free cell of the centre's working cell.
+            assert np.hypot(end[0] - centre.x, end[1] - centre.y) <= \
+                grid.resolution * segmentation.working.factor
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_convergence_paths_climb_to_their_basin_mode(case, request):
+    segmentation, planner = request.getfixturevalue(case)
+    grid, working = segmentation.grid, segmentation.working
+    rng = np.random.default_rng(3)
+    for cell in rng.choice(np.flatnonzero(planner.descent_basin >= 0), 25, replace=False):
+        row, col = divmod(int(cell), grid.shape[1])
+        path = planner.convergence_path(row, col)
+        assert (path.rows[0], path.cols[0]) == (row, col)
+        basin = int(planner.descent_basin[cell])
+        assert basin == segmentation.basin_labels[row, col]
+        mode_row, mode_col = working.cell_centres(segmentation.mean_shift.basin_mode[basin])
+        if free_at(segmentation.passable, [mode_row], [mode_col])[0]:
+            assert np.hypot(path.rows[-1] - mode_row, path.cols[-1] - mode_col) <= working.factor
+        assert path.regions == [int(segmentation.labels[row, col])]
+        assert_path_free(segmentation.passable, path.rows, path.cols)
+
+
+# -- routes ------------------------------------------------------------------------------
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("cost", ["length", "clearance"])
+def test_routes_are_free_and_reverse_to_the_same_regions(case, cost, request):
+    segmentation, planner = request.getfixturevalue(case)
+    points = random_free_points(segmentation, planner, 24, seed=11)
+    for start, goal in zip(points[::2], points[1::2]):
+        there = planner.route(start, goal, cost=cost)
+        back = planner.route(goal, start, cost=cost)
+        assert back.regions == there.regions[::-1]
+        for route, (a, b) in ((there, (start, goal)), (back, (goal, start))):
+            assert_path_free(segmentation.passable, route.rows, route.cols)
+            assert route.poses[0] == pytest.approx(a) and route.poses[-1] == pytest.approx(b)
+            assert route.length_m >= np.hypot(b[0] - a[0], b[1] - a[1]) - 1e-9
+            assert 0 < route.min_clearance_m <= segmentation.distance_m.max()
+            row, col = segmentation.grid.world_to_cell(*a)
+            assert route.regions[0] == segmentation.labels[row, col]
+
+
+def test_route_through_modes_is_the_papers_path(office_case):
+    segmentation, planner = office_case
+    start, goal = (2.0, 2.0), (20.0, 11.0)
+    cut = planner.route(start, goal)
+    literal = planner.route(start, goal, through_modes=True)
+    assert literal.regions == cut.regions
+    assert literal.length_m >= cut.length_m
+    assert_path_free(segmentation.passable, literal.rows, literal.cols)
+    # The literal path passes every visited basin's mode.
+    grid, working = segmentation.grid, segmentation.working
+    for basin in literal.basins:
+        mode_row, mode_col = working.cell_centres(segmentation.mean_shift.basin_mode[basin])
+        assert distance_to_polyline(mode_row, mode_col, literal.rows, literal.cols) < 1e-9
+
+
+def test_route_from_a_fill_labelled_cell_reaches_the_safe_area_first(office_case):
+    segmentation, planner = office_case
+    grid = segmentation.grid
+    # The fill-labelled cell farthest from the safe area (by its free path).
+    cell = int(np.argmax(np.where(np.isfinite(planner.descent_length), planner.descent_length, -1)))
+    row, col = divmod(cell, grid.shape[1])
+    assert segmentation.passable[row, col] and planner.descent_length[cell] > 5
+    start = grid.cell_to_world(row, col)
+    route = planner.route(start, grid.cell_to_world(20 + 40, 20 + 300))
+    assert_path_free(segmentation.passable, route.rows, route.cols)
+    assert route.regions[0] == segmentation.labels[row, col]
+
+
+def test_route_in_one_basin_is_short(office_case):
+    segmentation, planner = office_case
+    grid = segmentation.grid
+    start, goal = grid.cell_to_world(40, 40), grid.cell_to_world(40, 50)
+    route = planner.route(start, goal)
+    assert route.length_m < 3 * np.hypot(goal[0] - start[0], goal[1] - start[1])
+
+
+@pytest.mark.parametrize("point, message", [
+    ((-1.0, 1.0), "outside the map"),
+    ((100.0, 1.0), "outside the map"),
+    ((1.0 + 0.05 * 3.5, 0.05 * 3.5), "in an obstacle"),
+])
+def test_bad_points_are_refused(office_case, point, message):
+    segmentation, planner = office_case
+    good = segmentation.grid.cell_to_world(40, 40)
+    with pytest.raises(SegmapError, match=message):
+        planner.route(point, good)
+    with pytest.raises(SegmapError, match=message.replace("start", "goal")):
+        planner.route(good, point)
+
+
+def sealed_map():
+    """Two buildings that never connect, and a sealed pocket too small for a region."""
+    cells = np.full((200, 420), FREE, dtype=np.uint8)
+    walls_around(cells, 3)
+    box(cells, 0, 205, 200, 215)
+    box(cells, 130, 290, 180, 340)
+    box(cells, 150, 310, 160, 320, FREE)
+    return OccupancyGrid(cells, 0.05)
+
+
+def test_unreachable_points_are_refused():
+    segmentation = segment(sealed_map(), Params())
+    planner = Planner.from_segmentation(segmentation)
+    grid = segmentation.grid
+    left, right, pocket = (grid.cell_to_world(100, 100), grid.cell_to_world(50, 300),
+                           grid.cell_to_world(155, 315))
+    with pytest.raises(SegmapError, match="no region reaches"):
+        planner.route(pocket, right)
+    with pytest.raises(SegmapError, match="do not connect"):
+        planner.route(left, right)
+    assert planner.route(right, grid.cell_to_world(100, 380)).length_m > 0
+
+
+# -- the output folder ------------------------------------------------------------------
+def test_planner_from_folder_gives_the_same_routes(office_case, tmp_path):
+    segmentation, planner = office_case
+    write_segmentation(segmentation, tmp_path)
+    again = Planner.from_folder(tmp_path, segmentation.grid)
+    for start, goal in zip(*[iter(random_free_points(segmentation, planner, 10, seed=5))] * 2):
+        a, b = planner.route(start, goal), again.route(start, goal)
+        assert np.array_equal(a.poses, b.poses) and a.regions == b.regions
+
+
+def test_planner_from_folder_refuses_another_map(office_case, tmp_path):
+    segmentation, _ = office_case
+    write_segmentation(segmentation, tmp_path)
+    other = OccupancyGrid(segmentation.grid.cells[:, ::-1].copy(), segmentation.grid.resolution)
+    with pytest.raises(SegmapError, match="another map"):
+        Planner.from_folder(tmp_path, other)
+    (tmp_path / "routing.npz").unlink()
+    with pytest.raises(SegmapError, match="no routing.npz"):
+        Planner.from_folder(tmp_path, segmentation.grid)
+    with pytest.raises(SegmapError, match="no such folder"):
+        Planner.from_folder(tmp_path / "missing", segmentation.grid)
+
+
+def test_output_folder_lists_the_graph_and_path_files(office_case):
+    segmentation, _ = office_case
+    files = render_outputs(segmentation, include_timings=False)
+    for name in ("graph.graphml", "regions.geojson", "paths.json", "routing.npz"):
+        assert name in files
+    assert list(files)[-1] == "segmentation.json"
+    assert routing_npz_bytes(segmentation) == files["routing.npz"]
+    record = json.loads(files["paths.json"])
+    assert len(record["edges"]) == segmentation.n_regions - 1  # the office is a tree
+
+
+DETERMINISM_SCRIPT = """
+import hashlib, sys
+sys.path.insert(0, {tests!r})
+from synthetic import office, with_unknown_border
+from segmap.api import segment
+from segmap.writers import render_outputs
+files = render_outputs(segment(with_unknown_border(office())), include_timings=False)
+for name in ("graph.graphml", "regions.geojson", "paths.json", "routing.npz"):
+    print(name, hashlib.sha256(files[name]).hexdigest())
+"""
+
+
+def test_outputs_are_identical_on_one_and_two_threads():
+    script = DETERMINISM_SCRIPT.format(tests=str(REPO / "tests"))
+    digests = []
+    for threads in ("1", "2"):
+        env = {**os.environ, "NUMBA_NUM_THREADS": threads}
+        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                              text=True, check=True, timeout=300)
+        digests.append(done.stdout)
+    assert digests[0] == digests[1] and digests[0].count("\n") == 4
