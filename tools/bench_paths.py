@@ -69,6 +69,10 @@ def measure_map(path, params, pairs, rng):
     starts, goals = random_pairs(planner, pairs, rng)
     width = grid.shape[1]
     best_clearance = bottleneck_clearances(planner.passable, planner.distance_m, starts, goals)
+    # Pairs whose bottleneck is a passage on the way, not the clearance of an
+    # end: the ratio says most about the route there.
+    ends = np.minimum(planner.distance_m.ravel()[starts], planner.distance_m.ravel()[goals])
+    inner = best_clearance < ends
     shortest = np.array([shortest_free_length(planner, a, b) for a, b in zip(starts, goals)])
     rows = {}
     for cost in COSTS:
@@ -81,8 +85,14 @@ def measure_map(path, params, pairs, rng):
             times.append(time.perf_counter() - clock)
             length_ratio.append(route.length_m / grid.resolution / shortest[k])
             clearance_ratio.append(route.min_clearance_m / best_clearance[k])
-        rows[cost] = (np.array(length_ratio), np.array(clearance_ratio), np.array(times))
+        clearance_ratio = np.array(clearance_ratio)
+        rows[cost] = (np.array(length_ratio), clearance_ratio, np.array(times),
+                      clearance_ratio[inner])
     return rows, len(starts)
+
+
+def _median(values):
+    return statistics.median(values) if len(values) else float("nan")
 
 
 def main():
@@ -101,29 +111,31 @@ def main():
     rng = np.random.default_rng(args.seed)
     # Compile the kernels outside the measured queries.
     measure_map(maps[0], params, 2, np.random.default_rng(0))
-    totals = {cost: ([], [], []) for cost in COSTS}
+    totals = {cost: ([], [], [], []) for cost in COSTS}
     header = f"{'map':<20} {'pairs':>5}" + "".join(
-        f" | {cost + ' len':>12} {'clear':>6} {'ms':>6}" for cost in COSTS)
-    print("routes: median length / shortest, min clearance / best achievable, query ms")
+        f" | {cost + ' len':>12} {'clear':>6} {'inner':>6} {'ms':>6}" for cost in COSTS)
+    print("routes: median length / shortest, min clearance / best achievable (all pairs, and")
+    print("'inner': pairs whose bottleneck is a passage, not an end's clearance), query ms")
     print(header)
     print("-" * len(header))
     for path in maps:
         rows, n = measure_map(path, params, args.pairs, rng)
         line = f"{path.stem:<20} {n:>5}"
         for cost in COSTS:
-            length, clearance, times = rows[cost]
-            for total, values in zip(totals[cost], (length, clearance, times)):
+            length, clearance, times, inner = rows[cost]
+            for total, values in zip(totals[cost], (length, clearance, times, inner)):
                 total.extend(values.tolist())
             line += (f" | {np.median(length):>12.3f} {np.median(clearance):>6.3f}"
-                     f" {1000 * np.median(times):>6.2f}")
+                     f" {_median(inner):>6.3f} {1000 * np.median(times):>6.2f}")
         print(line)
     print("-" * len(header))
     line = f"{'all maps':<20} {len(totals[COSTS[0]][0]):>5}"
     for cost in COSTS:
-        length, clearance, times = totals[cost]
+        length, clearance, times, inner = totals[cost]
         line += (f" | {statistics.median(length):>12.3f} {statistics.median(clearance):>6.3f}"
-                 f" {1000 * statistics.median(times):>6.2f}")
+                 f" {_median(inner):>6.3f} {1000 * statistics.median(times):>6.2f}")
     print(line)
+    print(f"inner pairs: {len(totals[COSTS[0]][3])}")
     print("targets: length <= 1.3, clearance >= 0.9, query <= 10 ms (medians)")
 
 
