@@ -1,8 +1,8 @@
 # segmap's default parameters: one set for every map, lengths in metres.
 # See segmap/params.py for what each one does.
-sigma: 1.0
-safe_threshold: 0.6
-bandwidth: 1.5
+sigma: 0.75
+safe_threshold: 0.5
+bandwidth: 1.0
 working_resolution: 0.1
 epsilon: 0.001
 max_iterations: 500
@@ -10,4 +10,9 @@ min_region_area: 1.0
 weighting: standard
 fill: true
 unknown: occupied
-despeckle_area: 0.01
+clutter_area: 1.0
+clutter_elongation: 2.0
+label_clutter: true
+fill_order: clearance
+fusion_ratio: 0.8
+fusion_reach: 1.5

@@ -3,7 +3,7 @@
 # resolution of 0.05 m, the cell size of the room-segmentation benchmark and the
 # commonest ROS map resolution, so sigma = 15 x 0.05 = 0.75 m and b = 5 x 0.05 = 0.25 m.
 # On a map of another resolution the metres are kept, not the cells.
-# Labelling is the paper's: safe cells only, no fill, nothing merged or despeckled.
+# Labelling is the paper's: safe cells only, no fill, nothing fused, merged or left out as clutter.
 sigma: 0.75
 safe_threshold: 0.9
 bandwidth: 0.25
@@ -14,4 +14,6 @@ min_region_area: 0.0
 weighting: standard   # the paper's literal eq. (6) is `weighting: literal`
 fill: false
 unknown: occupied
-despeckle_area: 0.0
+clutter_area: 0.0
+label_clutter: false
+fusion_ratio: null

@@ -109,16 +109,17 @@ def segment(grid, params=None):
 
     passable = passable_cells(grid, params)
     distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
-    # The stages judge widths without the despeckled noise, which would
-    # otherwise put a saddle wherever a noise pixel lands.
+    # The stages judge widths without clutter, which would otherwise put a
+    # saddle beside every table and noise pixel.
     open_space = ~working.map_obstacle
     if np.array_equal(open_space, passable):
         distance = distance_m / grid.resolution
     else:
         distance = distance_to_false(np.ascontiguousarray(open_space))
-    basin_labels = basin_image(working, mean_shift.basin_of_cell, passable)
+    labelled = open_space & (passable | (grid.cells == OCCUPIED)) if params.label_clutter else passable
+    basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
     if params.fill:
-        fill_free_space(basin_labels, passable, distance if params.fill_order == "clearance" else None)
+        fill_free_space(basin_labels, labelled, distance if params.fill_order == "clearance" else None)
     lap("fill")
 
     n_basins = mean_shift.n_basins

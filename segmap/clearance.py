@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from .grid import OCCUPIED, UNKNOWN
+from .kernels.labels import distance_to_false, label_maxima
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
@@ -46,7 +47,7 @@ class WorkingGrid:
         Shape of the full-resolution grid this was built from.
     map_obstacle : ndarray of bool, shape map_shape
         The obstacles the stages see at the map's resolution: occupied cells
-        without the despeckled noise, and unknown cells unless they count as free.
+        without clutter, and unknown cells unless they count as free.
     """
 
     factor: int
@@ -68,28 +69,40 @@ class WorkingGrid:
         return rows * self.factor + half, cols * self.factor + half
 
 
-def obstacle_mask(grid, unknown="occupied", despeckle_area=0.0):
+def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
-    Occupied 8-connected components of at most ``despeckle_area`` m^2 are
-    left out (scan noise); unknown cells are never left out.
+    Occupied 8-connected components of at most ``clutter_area`` m^2 are
+    left out (noise, furniture); unknown cells are never left out.
     """
     occupied = grid.cells == OCCUPIED
-    if despeckle_area > 0:
-        occupied = remove_small_components(occupied, despeckle_area / grid.resolution ** 2)
+    if clutter_area > 0:
+        occupied = remove_small_components(occupied, clutter_area / grid.resolution ** 2,
+                                           clutter_elongation)
     if unknown == "occupied":
         return occupied | (grid.cells == UNKNOWN)
     return occupied
 
 
-def remove_small_components(mask, max_cells):
-    """``mask`` without its 8-connected components of at most ``max_cells`` cells."""
+def remove_small_components(mask, max_cells, max_elongation=None):
+    """``mask`` without its 8-connected components of at most ``max_cells`` cells.
+
+    With ``max_elongation``, a component is removed only if it is also compact:
+    its area is at most ``max_elongation`` times that of its largest inscribed
+    disc. A table or a plant is compact; a piece of wall between two doors is
+    not, and it is what makes them doors.
+    """
     labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     if count == 0:
         return mask
     sizes = np.bincount(labels.ravel())
     small = sizes <= max_cells
     small[0] = False
+    if max_elongation is not None:
+        inside = distance_to_false(np.ascontiguousarray(mask))
+        radius = label_maxima(inside, labels.astype(np.int32), count)
+        radius[0] = 1.0
+        small &= sizes <= max_elongation * np.pi * np.maximum(radius, 0.5) ** 2
     return mask & ~small[labels]
 
 
@@ -143,7 +156,7 @@ def build_working_grid(grid, params):
     """Obstacles, clearance and safe area on the working grid for ``params``."""
     factor = working_factor(grid.resolution, params.working_resolution)
     resolution = grid.resolution * factor
-    obstacles = obstacle_mask(grid, params.unknown, params.despeckle_area)
+    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, params.clutter_elongation)
     coarse_obstacle = pool_any(obstacles, factor)
     d_tilde = clearance(pool_fraction(obstacles, factor), params.sigma / resolution)
     safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)

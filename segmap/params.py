@@ -60,11 +60,17 @@ class Params:
         from the regions (``True``), or only the safe cells (the paper).
     unknown : {"occupied", "free"}
         How unknown cells count: as obstacles (the paper) or as free space.
-    despeckle_area : float
+    clutter_area : float
         Occupied components (8-connected) of at most this area in m^2 are
-        ignored as obstacles, since single-pixel scan noise would otherwise
-        block the straight shifts. 0 keeps every obstacle. They are never
-        labelled.
+        clutter: scan noise, furniture, pillars. They do not shape the
+        regions (clearance, shifts, fill order and fusion ignore them), since
+        a room with a table in it is still one room. 0 treats every obstacle
+        as structure.
+    clutter_elongation : float or None
+        Only compact components are clutter: those whose area is at most this
+        many times that of their largest inscribed disc (a round plant is
+        about 1, a 2 x 1 table 2.5, a 1 m piece of wall between two doors 8 or
+        more). ``None`` makes every small component clutter.
     fill_order : {"clearance", "geodesic"}
         Order in which the fill reaches the cells that are not safe:
         ``clearance`` takes the widest space first (a watershed on the
@@ -78,11 +84,15 @@ class Params:
     fusion_reach : float
         How far behind a border (metres) the fusion looks for the space
         widening, which is what tells a doorway from a cut across a corridor.
+    label_clutter : bool
+        Label clutter cells with the region around them, so a table belongs
+        to its room as people count it (``labels.png`` then has labels on
+        those occupied cells); ``False`` labels free cells only.
     """
 
-    sigma: float = 1.0
-    safe_threshold: float = 0.6
-    bandwidth: float = 1.5
+    sigma: float = 0.75
+    safe_threshold: float = 0.5
+    bandwidth: float = 1.0
     working_resolution: float | None = 0.1
     epsilon: float = 0.001
     max_iterations: int = 500
@@ -90,10 +100,12 @@ class Params:
     weighting: str = "standard"
     fill: bool = True
     unknown: str = "occupied"
-    despeckle_area: float = 0.01
+    clutter_area: float = 1.0
+    clutter_elongation: float | None = 2.0
     fill_order: str = "clearance"
     fusion_ratio: float | None = 0.8
     fusion_reach: float = 1.5
+    label_clutter: bool = True
 
     def __post_init__(self):
         _check_positive(self, "sigma")
@@ -105,8 +117,8 @@ class Params:
         if not 0.0 <= self.safe_threshold < 1.0:
             raise SegmapError(f"safe_threshold must be in [0, 1), got {self.safe_threshold}")
         _check_number(self, "min_region_area")
-        _check_number(self, "despeckle_area")
-        for name in ("min_region_area", "despeckle_area"):
+        _check_number(self, "clutter_area")
+        for name in ("min_region_area", "clutter_area"):
             if getattr(self, name) < 0:
                 raise SegmapError(f"{name} must be >= 0, got {getattr(self, name)}")
         if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) \
@@ -120,9 +132,12 @@ class Params:
             raise SegmapError(f"fill_order must be one of {', '.join(FILL_ORDERS)}, got {self.fill_order!r}")
         if self.fusion_ratio is not None:
             _check_positive(self, "fusion_ratio")
+        if self.clutter_elongation is not None:
+            _check_positive(self, "clutter_elongation")
         _check_positive(self, "fusion_reach")
-        if not isinstance(self.fill, bool):
-            raise SegmapError(f"fill must be true or false, got {self.fill!r}")
+        for name in ("fill", "label_clutter"):
+            if not isinstance(getattr(self, name), bool):
+                raise SegmapError(f"{name} must be true or false, got {getattr(self, name)!r}")
 
     def to_dict(self):
         return dataclasses.asdict(self)
@@ -145,7 +160,8 @@ def _check_positive(params, name):
 
 _FIELD_NAMES = tuple(f.name for f in fields(Params))
 _FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
-                 "min_region_area", "despeckle_area", "fusion_ratio", "fusion_reach"}
+                 "min_region_area", "clutter_area", "clutter_elongation", "fusion_ratio",
+                 "fusion_reach"}
 
 
 def _coerce(name, value):

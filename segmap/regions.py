@@ -199,7 +199,7 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     regions = []
     for region_id, root in enumerate(ordered, start=1):
         mode = mean_shift.basin_mode[representatives[root]]
-        row, col = working.cell_centres(mode)
+        row, col = clearest_cell_of(working, mode, distance_m, labels, region_id)
         x, y = grid.cell_to_world(row, col)
         regions.append(Region(
             id=region_id, row=float(row), col=float(col), x=float(x), y=float(y),
@@ -209,3 +209,24 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
             max_clearance_m=float(max_dist[region_id - 1]),
             basins=tuple(int(b) for b in sorted(members[root]))))
     return labels.astype(np.int32), regions, region_of_basin[:-1] if n_basins else region_of_basin[:0]
+
+
+
+def clearest_cell_of(working, mode, distance_m, labels, region_id):
+    """The region's map cell farthest from obstacles in (or nearest to) a working cell.
+
+    The region centre is thereby always a free cell of the region, also where
+    clutter, which the mean-shift looks through, covers the mode's working cell.
+    """
+    factor = working.factor
+    mode_row, mode_col = divmod(int(mode), working.shape[1])
+    height, width = labels.shape
+    for margin in range(0, max(height, width) + 1, factor):
+        r0, c0 = max(mode_row * factor - margin, 0), max(mode_col * factor - margin, 0)
+        r1 = min(mode_row * factor + factor + margin, height)
+        c1 = min(mode_col * factor + factor + margin, width)
+        block = np.where(labels[r0:r1, c0:c1] == region_id, distance_m[r0:r1, c0:c1], -1.0)
+        if block.size and block.max() > 0:
+            r, c = np.unravel_index(int(np.argmax(block)), block.shape)
+            return float(r0 + r), float(c0 + c)
+    raise ValueError(f"region {region_id} has no free cell")

@@ -14,11 +14,13 @@ from segmap.params import Params, resolve_params
 from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_border
 
 EIGHT = np.ones((3, 3), dtype=bool)
+#: The defaults, labelling free cells only, for the properties the paper states over free space.
+FREE_ONLY = Params(label_clutter=False)
 
 
 @pytest.fixture(scope="module")
 def office_result():
-    return segment(with_unknown_border(office()), Params())
+    return segment(with_unknown_border(office()), FREE_ONLY)
 
 
 def test_centres_are_local_maxima_of_the_density(office_result):
@@ -61,9 +63,9 @@ def test_no_label_on_obstacles_and_fill_reaches_every_connected_free_cell(office
 
 
 def test_safe_only_labelling_without_fill():
-    result = segment(office(), Params(fill=False))
+    result = segment(office(), FREE_ONLY.replace(fill=False))
     assert np.all(result.working.safe.reshape(-1)[result.mean_shift.basin_of_cell >= 0])
-    assert (result.labels > 0).sum() < (segment(office(), Params()).labels > 0).sum()
+    assert (result.labels > 0).sum() < (segment(office(), FREE_ONLY).labels > 0).sum()
 
 
 def test_a_one_pixel_wall_keeps_two_rooms_apart():
@@ -76,7 +78,7 @@ def test_a_one_pixel_wall_keeps_two_rooms_apart():
 
 def test_disconnected_areas_never_share_a_region():
     grid = rubble(seed=5)
-    result = segment(grid, Params())
+    result = segment(grid, FREE_ONLY)
     components, _ = ndimage.label(grid.cells == FREE, structure=EIGHT)
     for region in result.regions:
         assert np.unique(components[result.labels == region.id]).size == 1
@@ -116,8 +118,8 @@ def test_unknown_counts_as_obstacle_unless_free():
     cells = grid.cells.copy()
     cells[150:170, 60:200] = UNKNOWN  # an unknown patch inside a room
     grid = OccupancyGrid(cells, grid.resolution)
-    as_obstacle = segment(grid, Params())
-    as_free = segment(grid, Params(unknown="free"))
+    as_obstacle = segment(grid, FREE_ONLY)
+    as_free = segment(grid, FREE_ONLY.replace(unknown="free"))
     assert not np.any(as_obstacle.labels[cells == UNKNOWN])
     assert np.any(as_free.labels[150:170, 60:200] > 0)
 
@@ -171,3 +173,29 @@ def test_config_and_set_compose(tmp_path):
     config.write_text("- not a mapping\n")
     with pytest.raises(SegmapError, match="mapping"):
         resolve_params(config)
+
+
+def test_a_table_is_clutter_labelled_with_its_room_but_a_wall_piece_is_structure():
+    grid = office()
+    cells = grid.cells.copy()
+    cells[40:56, 40:60] = OCCUPIED  # a 0.8 x 1 m table in the top-left room
+    grid = OccupancyGrid(cells, grid.resolution)
+    result = segment(grid, Params())
+    room = result.labels[20, 20]
+    assert room > 0 and np.all(result.labels[40:56, 40:60] == room)
+    plain = segment(grid, FREE_ONLY)
+    assert not np.any(plain.labels[40:56, 40:60])
+    # the same regions either way: the table shapes nothing
+    assert plain.n_regions == result.n_regions
+
+
+def test_wall_pieces_between_doors_keep_separating_rooms():
+    # Two rooms whose dividing wall is three short pieces with two doors: the
+    # pieces are small but elongated, so they stay structure.
+    cells = np.full((120, 241), FREE, dtype=np.uint8)
+    cells[:2, :] = cells[-2:, :] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    for r0, r1 in ((2, 30), (48, 72), (90, 118)):
+        cells[r0:r1, 119:122] = OCCUPIED
+    result = segment(OccupancyGrid(cells, 0.05), Params())
+    assert result.labels[60, 60] != result.labels[60, 180]

@@ -150,55 +150,6 @@ def border_saddles(labels, distance):
 
 
 @njit(cache=True)
-def enclosing_labels(components, n_components, labels, free):
-    """The one label around each obstacle component, or 0 where there is not exactly one.
-
-    A component is enclosed by label k when every cell 8-adjacent to it and
-    not in it is a free cell labelled k: a cell with another label, an
-    unlabelled or non-free cell of another component, or the grid's edge
-    disqualifies it.
-
-    Parameters
-    ----------
-    components : ndarray of int32, shape (H, W)
-        Obstacle components 1..n_components, 0 elsewhere.
-    labels : ndarray of int32, shape (H, W)
-        Region labels (0 = none).
-    free : ndarray of bool, shape (H, W)
-
-    Returns
-    -------
-    ndarray of int32, shape (n_components + 1,)
-    """
-    height, width = labels.shape
-    around = np.zeros(n_components + 1, dtype=np.int32)
-    mixed = np.zeros(n_components + 1, dtype=np.bool_)
-    for r in range(height):
-        for c in range(width):
-            k = components[r, c]
-            if k == 0 or mixed[k]:
-                continue
-            for dr in range(-1, 2):
-                for dc in range(-1, 2):
-                    rr = r + dr
-                    cc = c + dc
-                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                        mixed[k] = True
-                        continue
-                    if components[rr, cc] == k:
-                        continue
-                    value = labels[rr, cc]
-                    if not free[rr, cc] or value == 0:
-                        mixed[k] = True
-                    elif around[k] == 0:
-                        around[k] = value
-                    elif around[k] != value:
-                        mixed[k] = True
-    around[mixed] = 0
-    return around
-
-
-@njit(cache=True)
 def border_cells(labels):
     """Cells of a label (>= 0) that touch another label: their flat index and the other label.
 
