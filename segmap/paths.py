@@ -114,7 +114,10 @@ class Planner:
     basin_labels : ndarray of int32, shape grid.shape
     region_of_basin : ndarray of int32, shape (n_basins,)
     representative : ndarray of int64, shape (n_regions,)
-        The basin whose mode is each region's centre (region ``k`` at ``k - 1``).
+        The basin whose mode gives each region's centre (region ``k`` at ``k - 1``).
+    centres : ndarray of float64, shape (n_regions, 2)
+        Each region's centre, fractional map ``(row, col)``: a free cell of the
+        region at (or next to) that mode, where edge paths start and end.
     factor : int
         Map cells per working cell.
     working_shape : tuple of int
@@ -124,13 +127,14 @@ class Planner:
     """
 
     def __init__(self, grid, passable, distance_m, basin_labels, region_of_basin, representative,
-                 factor, working_shape, next_cell, steps, basin_of_cell, basin_mode):
+                 centres, factor, working_shape, next_cell, steps, basin_of_cell, basin_mode):
         self.grid = grid
         self.passable = np.ascontiguousarray(passable, dtype=bool)
         self.distance_m = np.ascontiguousarray(distance_m, dtype=np.float64)
         self.basin_labels = np.ascontiguousarray(basin_labels, dtype=np.int32)
         self.region_of_basin = np.asarray(region_of_basin, dtype=np.int32)
         self.representative = np.asarray(representative, dtype=np.int64)
+        self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
         self.factor = int(factor)
         self.working_shape = tuple(int(v) for v in working_shape)
         self.next_cell = np.ascontiguousarray(next_cell, dtype=np.int64)
@@ -146,7 +150,8 @@ class Planner:
         ms, working = segmentation.mean_shift, segmentation.working
         return cls(segmentation.grid, segmentation.passable, segmentation.distance_m,
                    segmentation.basin_labels, segmentation.region_of_basin,
-                   representative_basins(segmentation), working.factor, working.shape,
+                   representative_basins(segmentation), region_centres(segmentation),
+                   working.factor, working.shape,
                    ms.next_cell, ms.steps, ms.basin_of_cell, ms.basin_mode)
 
     @classmethod
@@ -170,14 +175,15 @@ class Planner:
         record = _read_record(folder)
         arrays = _read_routing(folder / ROUTING_FILE)
         if str(arrays["fingerprint"]) != grid_fingerprint(grid):
-            raise SegmapError(f"was made from another map, or the map was loaded with other "
-                              f"options (resolution, thresholds, crop) than this one", folder)
+            raise SegmapError("was made from another map, or the map was loaded with other "
+                              "options (resolution, thresholds, crop) than this one", folder)
         from .params import from_mapping
 
         params = from_mapping(record.get("params", {}), folder / "segmentation.json")
         passable = _passable(grid, params)
         return cls(grid, passable, distance_to_obstacles_m(passable, grid.resolution),
                    arrays["basin_labels"], arrays["region_of_basin"], arrays["representative"],
+                   arrays["centres"],
                    int(arrays["factor"]), tuple(arrays["working_shape"]), arrays["next_cell"],
                    arrays["steps"], arrays["basin_of_cell"], arrays["basin_mode"])
 
@@ -199,6 +205,8 @@ class Planner:
             self.next_cell, self.steps, self.pose_rows, self.pose_cols,
             self.passable, self.distance_m, self.working_shape[1], float(self.factor))
         self.basin_graph = self._basin_graph()
+        self._crossings = None
+        self._edge_paths = {}
 
     def _working_index_of_map_cells(self):
         height, width = self.grid.shape
@@ -518,6 +526,12 @@ class Planner:
             ``border_cells`` (cells of either region touching the other),
             sorted by ``(a, b)``.
         """
+        if self._crossings is None:
+            self._crossings = self._find_region_crossings()
+        return self._crossings
+
+    def _find_region_crossings(self):
+        # See region_crossings.
         region_labels = np.where(self.passable & (self.live_labels >= 0),
                                  self.region_of_basin[np.maximum(self.live_labels, 0)] - 1, -1)
         regions = border_pairs(region_labels, self.distance_m)
@@ -557,7 +571,13 @@ class Planner:
         centre inside clutter (which the mean-shift looks through) is not
         free: the path then ends at the last free point of its chain.
         """
-        crossing = next((c for c in self.region_crossings_cached()
+        key = (int(region_a), int(region_b), bool(through_modes))
+        if key not in self._edge_paths:
+            self._edge_paths[key] = self._region_edge_path(*key)
+        return self._edge_paths[key]
+
+    def _region_edge_path(self, region_a, region_b, through_modes):
+        crossing = next((c for c in self.region_crossings()
                          if (c["a"], c["b"]) == tuple(sorted((region_a, region_b)))), None)
         if crossing is None:
             raise SegmapError(f"regions {region_a} and {region_b} do not touch")
@@ -570,12 +590,10 @@ class Planner:
         basins = inside_a + inside_b
         rows, cols = self._raw_path(basins, self._mode_ascent(basins[0]),
                                     self._mode_ascent(basins[-1]), through_modes)
+        (row_a, col_a), (row_b, col_b) = self.centres[region_a - 1], self.centres[region_b - 1]
+        rows = np.concatenate([[row_a], rows, [row_b]])
+        cols = np.concatenate([[col_a], cols, [col_b]])
         return self._finish(rows, cols, basins)
-
-    def region_crossings_cached(self):
-        if not hasattr(self, "_crossings"):
-            self._crossings = self.region_crossings()
-        return self._crossings
 
     def _walk_inside(self, region, source, target):
         members = [b for b in self.basin_graph.nodes if self.basin_graph.nodes[b]["region"] == region]
@@ -621,6 +639,11 @@ def _rounded_poses(poses):
     return [[round(float(x), DECIMALS), round(float(y), DECIMALS)] for x, y in poses]
 
 
+def region_centres(segmentation):
+    """Each region's centre as fractional map ``(row, col)``, region ``k`` at ``k - 1``."""
+    return np.array([[r.row, r.col] for r in segmentation.regions], dtype=np.float64).reshape(-1, 2)
+
+
 def representative_basins(segmentation):
     """The basin whose mode is each region's centre (the region's densest basin)."""
     ms, working = segmentation.mean_shift, segmentation.working
@@ -638,7 +661,7 @@ def paths_record(segmentation, planner=None):
     planner = planner or Planner.from_segmentation(segmentation)
     grid = segmentation.grid
     edges = []
-    for crossing in planner.region_crossings_cached():
+    for crossing in planner.region_crossings():
         path = planner.region_edge_path(crossing["a"], crossing["b"])
         edges.append({"from": crossing["a"], "to": crossing["b"],
                       "length_m": round(path.length_m, DECIMALS),
@@ -681,6 +704,7 @@ def routing_npz_bytes(segmentation):
         "basin_labels": np.ascontiguousarray(segmentation.basin_labels, dtype=np.int32),
         "region_of_basin": np.asarray(segmentation.region_of_basin, dtype=np.int32),
         "representative": representative_basins(segmentation),
+        "centres": region_centres(segmentation),
         "next_cell": np.asarray(ms.next_cell, dtype=np.int64),
         "steps": np.asarray(ms.steps, dtype=np.int64),
         "basin_of_cell": np.asarray(ms.basin_of_cell, dtype=np.int32),

@@ -173,11 +173,7 @@ def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):
         assert edge["min_clearance_m"] > 0
         for end, region_id in ((poses[0], edge["from"]), (poses[-1], edge["to"])):
             centre = regions[region_id]
-            if not free_at(segmentation.passable, [centre.row], [centre.col])[0]:
-                continue  # a centre inside clutter: the path ends where its chain is free
-            # The centre, or the clearest free cell of the centre's working cell.
-            assert np.hypot(end[0] - centre.x, end[1] - centre.y) <= \
-                grid.resolution * segmentation.working.factor
+            assert end == pytest.approx([centre.x, centre.y], abs=1e-6)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -226,7 +222,7 @@ def test_route_through_modes_is_the_papers_path(office_case):
     assert literal.length_m >= cut.length_m
     assert_path_free(segmentation.passable, literal.rows, literal.cols)
     # The literal path passes every visited basin's mode.
-    grid, working = segmentation.grid, segmentation.working
+    working = segmentation.working
     for basin in literal.basins:
         mode_row, mode_col = working.cell_centres(segmentation.mean_shift.basin_mode[basin])
         assert distance_to_polyline(mode_row, mode_col, literal.rows, literal.cols) < 1e-9
