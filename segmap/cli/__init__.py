@@ -4,6 +4,7 @@ and turns :class:`~segmap.errors.SegmapError` into one line and exit code 2."""
 
 import functools
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -12,6 +13,7 @@ import click
 from ..errors import SegmapError
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 1
 
 
 def reports_errors(func):
@@ -24,6 +26,14 @@ def reports_errors(func):
         except SegmapError as error:
             click.echo(f"segmap: error: {error}", err=True)
             sys.exit(EXIT_BAD_INPUT)
+        except (click.exceptions.Exit, click.exceptions.ClickException, KeyboardInterrupt):
+            raise
+        except Exception as error:  # a bug, not bad input: still one line, unless debugging
+            if os.environ.get("SEGMAP_DEBUG"):
+                raise
+            click.echo(f"segmap: internal error: {type(error).__name__}: {error} "
+                       "(set SEGMAP_DEBUG=1 for the traceback)", err=True)
+            sys.exit(EXIT_INTERNAL)
 
     return wrapper
 

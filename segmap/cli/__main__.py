@@ -1,0 +1,5 @@
+"""``python -m segmap.cli``: the same as the ``segmap`` command."""
+
+from . import main
+
+main()
