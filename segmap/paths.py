@@ -191,12 +191,14 @@ class Planner:
         height, width = self.grid.shape
         self.alive = self.region_of_basin > 0
         basin = self.basin_labels
-        live_labels = np.where((basin >= 0) & self.alive[np.maximum(basin, 0)], basin, -1)
+        # One spare entry, so a map without basins indexes it safely.
+        alive = np.append(self.alive, False)
+        live_labels = np.where((basin >= 0) & alive[np.maximum(basin, 0)], basin, -1)
         self.live_labels = np.ascontiguousarray(live_labels, dtype=np.int32)
         self.working_of_map = self._working_index_of_map_cells()
         working_basin = self.basin_of_cell[self.working_of_map].reshape(self.grid.shape)
         seed = (self.passable & (working_basin >= 0)
-                & self.alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
+                & alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(
@@ -532,8 +534,9 @@ class Planner:
 
     def _find_region_crossings(self):
         # See region_crossings.
+        region_of = np.append(self.region_of_basin, 0)
         region_labels = np.where(self.passable & (self.live_labels >= 0),
-                                 self.region_of_basin[np.maximum(self.live_labels, 0)] - 1, -1)
+                                 region_of[np.maximum(self.live_labels, 0)] - 1, -1)
         regions = border_pairs(region_labels, self.distance_m)
         borders = self.basin_borders
         ra = self.region_of_basin[borders["a"]]
@@ -598,7 +601,12 @@ class Planner:
     def _walk_inside(self, region, source, target):
         members = [b for b in self.basin_graph.nodes if self.basin_graph.nodes[b]["region"] == region]
         low, high = sorted((source, target))
-        walk = nx.dijkstra_path(self.basin_graph.subgraph(members), low, high, weight="length")
+        try:
+            walk = nx.dijkstra_path(self.basin_graph.subgraph(members), low, high, weight="length")
+        except nx.NetworkXNoPath:
+            # A region whose basins touch only through clutter: go round by
+            # the neighbouring basins.
+            walk = nx.dijkstra_path(self.basin_graph, low, high, weight="length")
         return walk if low == source else walk[::-1]
 
     # -- query checks ----------------------------------------------------------------

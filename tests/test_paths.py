@@ -341,3 +341,25 @@ def test_outputs_are_identical_on_one_and_two_threads():
                               text=True, check=True, timeout=300)
         digests.append(done.stdout)
     assert digests[0] == digests[1] and digests[0].count("\n") == 4
+
+
+def test_a_map_without_regions_still_writes_every_file():
+    grid = OccupancyGrid(np.ones((40, 50), dtype=np.uint8), 0.05)
+    files = render_outputs(segment(grid, Params()), include_timings=False)
+    assert json.loads(files["paths.json"])["edges"] == []
+    assert json.loads(files["regions.geojson"])["features"] == []
+    planner = Planner.from_segmentation(segment(grid, Params()))
+    with pytest.raises(SegmapError, match="obstacle"):
+        planner.route((0.5, 0.5), (1.0, 1.0))
+
+
+@pytest.mark.parametrize("changes", [{"fill": False}, {"unknown": "free"},
+                                     {"working_resolution": 0.15}])
+def test_routes_under_other_parameters(changes):
+    segmentation = segment(with_unknown_border(office()), Params().replace(**changes))
+    planner = Planner.from_segmentation(segmentation)
+    points = random_free_points(segmentation, planner, 8, seed=2)
+    for start, goal in zip(points[::2], points[1::2]):
+        route = planner.route(start, goal)
+        assert_path_free(segmentation.passable, route.rows, route.cols)
+        assert planner.route(goal, start).regions == route.regions[::-1]
