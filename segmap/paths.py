@@ -2,25 +2,31 @@
 
 Every safe working cell's chain of mean-shift steps climbs to its basin's
 mode: that chain, mapped to world coordinates, is the cell's *convergence
-path*. A map cell that only the fill labelled first takes the shortest free
-path, inside its basin, to the basin's safe cells (:func:`descent_field`).
-Together these make each labelled cell's *ascent* to its basin's mode.
+path*. A map cell that only the fill labelled first takes a free path,
+inside its basin, to the basin's safe cells: the widest one (highest least
+clearance), shortest among equals, so it keeps to the middle of a doorway
+(:func:`segmap.kernels.paths.descent_field`). Together these make each
+labelled cell's *ascent* to its basin's mode.
 
-* The path of a basin edge: the ascent of the best border cell on one side,
-  reversed, the step across the border, and the ascent of its neighbour on
-  the other side: mode to mode through the passage.
-* A region edge: the region centre (the mode of its densest basin) to the
-  border basin inside the region, the crossing, and on to the other centre.
+* The path of a basin edge: the ascent of the best border cell on one side
+  (the touching pair of highest clearance), reversed, the step across the
+  border, and the ascent of its neighbour on the other side: mode to mode
+  through the passage.
+* A region edge: the region centre to the border basin inside the region
+  (along the region's own basins), the crossing, and on to the other centre.
 * A route between two free points: the start's ascent, the basin edges of
-  the best route on the basin graph (by length, or by a clearance-weighted
-  cost), and the goal's ascent reversed. Where a path climbs to a mode and
-  comes straight back down the same chain, the retrace is cut at the cell
-  where the two chains meet (``through_modes=False``, the default); the
-  region sequence is unchanged by that.
+  the best walk on the basin graph (by length, or by length over clearance),
+  and the goal's ascent reversed.
 
-Every path is then cleaned: repeated and collinear points are dropped, every
-segment is checked at the map's full resolution, and a segment that is not
-free is replaced by the shortest free path between its ends.
+Every path is then cleaned: repeated and collinear points are dropped, and
+every segment is checked at the map's full resolution; a segment that is not
+free, or that passes much closer to an obstacle than both its ends (a
+mean-shift step grazing a door jamb), is replaced by the widest free path
+between its ends. Routes, unless ``through_modes`` asks for the paper's
+literal path, are then shortened twice: where a path climbs to a mode and
+comes back down the same chain the retrace is cut where the two chains meet,
+and the route is pulled taut wherever a shortcut is at least as clear as
+the stretch it replaces. Neither changes the regions a route visits.
 """
 
 import hashlib
@@ -764,8 +770,8 @@ def _passable(grid, params):
 
 def distance_to_obstacles_m(passable, resolution):
     """Distance (metres) of every passable cell to the nearest other cell, the
-    map's border counting as an obstacle: the segmentation's ``distance_m``."""
-    from scipy import ndimage
+    map's border counting as an obstacle: the segmentation's ``distance_m``,
+    computed as :func:`segmap.api.segment` does."""
+    from .kernels.labels import distance_to_false
 
-    padded = np.pad(passable, 1, constant_values=False)
-    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * resolution
+    return distance_to_false(np.ascontiguousarray(passable)) * resolution
