@@ -44,6 +44,7 @@ from .graph import DECIMALS, border_pairs
 from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
                             follow_parents, point_clearances, polyline_clearances,
                             pull_keeping_clearance, widest_cell_path)
+from .writers import image_origin
 
 COSTS = ("length", "clearance")
 ROUTING_FILE = "routing.npz"
@@ -681,8 +682,9 @@ def paths_record(segmentation, planner=None):
                       "length_m": round(path.length_m, DECIMALS),
                       "min_clearance_m": round(path.min_clearance_m, DECIMALS),
                       "poses": _rounded_poses(path.poses)})
+    # The map's own origin (of the uncropped image), as segmentation.json has it.
     return {"frame_id": "map", "resolution": grid.resolution,
-            "origin": [float(v) for v in grid.origin], "edges": edges}
+            "origin": [round(float(v), 9) for v in image_origin(grid)], "edges": edges}
 
 
 def paths_json_bytes(segmentation, planner=None):

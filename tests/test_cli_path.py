@@ -112,3 +112,27 @@ def test_folder_problems_give_one_line_and_exit_2(segmented, tmp_path):
     result = run(flipped, "--from", 2, 2, "--to", 20, 11, "--segmentation", out)
     assert result.exit_code == 2 and "another map" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_cropped_maps_reuse_their_folder_only_when_cropped_again(tmp_path):
+    cells = np.full((170, 260), 128, dtype=np.uint8)        # unknown canvas ...
+    grid = office()
+    small = np.where(grid.cells[::2, ::2] == 0, 255, 0).astype(np.uint8)
+    cells[10:10 + small.shape[0], 5:5 + small.shape[1]] = small
+    image = tmp_path / "canvas.png"
+    Image.fromarray(cells).save(image)
+    done = CliRunner().invoke(main, ["segment", str(image), "--crop", "-o", str(tmp_path / "out")])
+    assert done.exit_code == 0, done.output
+    folder = tmp_path / "out" / "canvas"
+    # Room cells given as canvas (row, col), in world metres of the uncropped
+    # image (0.05 m cells, origin at its bottom-left corner).
+    def world(row, col):
+        return (col + 0.5) * 0.05, (cells.shape[0] - 1 - row + 0.5) * 0.05
+
+    start, goal = world(40, 35), world(120, 205)
+    args = ["--from", *start, "--to", *goal, "--segmentation", folder]
+    result = run(image, *args, "--crop")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["poses"][0] == [round(v, 6) for v in start]
+    result = run(image, *args)
+    assert result.exit_code == 2 and "another map" in result.stderr

@@ -160,7 +160,7 @@ def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):
     record = paths_record(segmentation, planner)
     grid = segmentation.grid
     assert record["frame_id"] == "map" and record["resolution"] == grid.resolution
-    assert record["origin"] == list(grid.origin)
+    assert record["origin"] == pytest.approx(list(grid.origin), abs=1e-9)
     regions = {r.id: r for r in segmentation.regions}
     assert record["edges"], "the map has no edge"
     for edge in record["edges"]:
