@@ -6,7 +6,7 @@ bandwidth: 1.0
 working_resolution: 0.1
 epsilon: 0.001
 max_iterations: 500
-min_region_area: 1.0
+min_region_area: 2.0
 weighting: standard
 fill: true
 unknown: occupied

@@ -96,7 +96,7 @@ class Params:
     working_resolution: float | None = 0.1
     epsilon: float = 0.001
     max_iterations: int = 500
-    min_region_area: float = 1.0
+    min_region_area: float = 2.0
     weighting: str = "standard"
     fill: bool = True
     unknown: str = "occupied"
