@@ -15,7 +15,7 @@ from conftest import shared_path
 from segmap.api import segment
 from segmap.graph import (EDGE_ATTRIBUTES, NODE_ATTRIBUTES, border_pairs, graphml_bytes,
                           regions_geojson, topological_graph)
-from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.grid import FREE, OccupancyGrid
 from segmap.io import load_map
 from segmap.params import Params
 from segmap.paths import Planner
