@@ -1,8 +1,8 @@
 # segmap's default parameters: one set for every map, lengths in metres.
 # See segmap/params.py for what each one does.
-sigma: 0.75
-safe_threshold: 0.5
-bandwidth: 1.0
+sigma: 0.5
+safe_threshold: 0.4
+bandwidth: 0.8
 working_resolution: 0.1
 epsilon: 0.001
 max_iterations: 500

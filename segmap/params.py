@@ -90,9 +90,9 @@ class Params:
         those occupied cells); ``False`` labels free cells only.
     """
 
-    sigma: float = 0.75
-    safe_threshold: float = 0.5
-    bandwidth: float = 1.0
+    sigma: float = 0.5
+    safe_threshold: float = 0.4
+    bandwidth: float = 0.8
     working_resolution: float | None = 0.1
     epsilon: float = 0.001
     max_iterations: int = 500

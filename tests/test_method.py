@@ -85,7 +85,8 @@ def test_disconnected_areas_never_share_a_region():
 
 
 def test_unstructured_map_gives_regions_around_clearance_maxima():
-    result = segment(rubble(), Params())
+    # Every rock is structure here, however small.
+    result = segment(rubble(), Params(clutter_area=0.0))
     assert result.n_regions >= 3
     for region in result.regions:
         # the centre is a clear point of its own region
