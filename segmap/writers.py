@@ -83,18 +83,18 @@ def region_colours(n_regions):
     return rgb
 
 
+_GREY_OF_STATE = np.array([FREE_GREY, OBSTACLE_GREY, UNKNOWN_GREY], dtype=np.uint8)
+
+
 def map_greys(cells):
     """The map as grey levels: free white, unknown grey, obstacles black."""
-    grey = np.full(cells.shape, FREE_GREY, dtype=np.uint8)
-    grey[cells == UNKNOWN] = UNKNOWN_GREY
-    grey[cells == OCCUPIED] = OBSTACLE_GREY
-    return grey
+    return _GREY_OF_STATE[cells]
 
 
 def png_bytes(array, mode=None):
     """PNG encoding of an array; the same array always gives the same bytes."""
     buffer = _io.BytesIO()
-    Image.fromarray(array, mode=mode).save(buffer, format="PNG", optimize=False, compress_level=6)
+    Image.fromarray(array, mode=mode).save(buffer, format="PNG", optimize=False, compress_level=1)
     return buffer.getvalue()
 
 
@@ -109,10 +109,7 @@ def regions_rgb(labels, cells):
     """Colour image: each region its colour, obstacles black, unknown grey, unlabelled free white."""
     n = int(labels.max()) if labels.size else 0
     rgb = region_colours(n)[labels]
-    unlabelled = labels == 0
-    grey = map_greys(cells)
-    rgb[unlabelled] = grey[unlabelled][:, None]
-    return rgb
+    return np.where((labels == 0)[..., None], map_greys(cells)[..., None], rgb)
 
 
 def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):

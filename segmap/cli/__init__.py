@@ -38,18 +38,21 @@ def reports_errors(func):
     return wrapper
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class LazyGroup(click.Group):
+    """A group whose subcommands are imported only when one is run, so that
+    ``segmap segment`` does not pay for the imports of ``batch`` or ``evaluate``."""
+
+    def list_commands(self, ctx):
+        return sorted(info.name for info in pkgutil.iter_modules(__path__)
+                      if not info.name.startswith("_"))
+
+    def get_command(self, ctx, name):
+        if name not in self.list_commands(ctx):
+            return None
+        return importlib.import_module(f"{__name__}.{name}").command
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="segmap")
 def main():
     """Turn occupancy-grid maps into regions, a topological graph and safe paths."""
-
-
-def _register_commands():
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        main.add_command(module.command)
-
-
-_register_commands()
