@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PIP_QUIET ?= -q
 
-.PHONY: run test bench eval figures clean
+.PHONY: run test bench eval ablation figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,3 +39,6 @@ eval: $(STAMP)
 
 figures: $(STAMP)
 	$(BIN)/python tools/make_figures.py
+
+ablation: $(STAMP)
+	$(BIN)/python tools/ablation.py

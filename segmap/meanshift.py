@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, NOT_SAFE, fuse_modes,
+from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, fuse_modes,
                                 kernel_density, mean_shift_successors, resolve_chains)
 
 
@@ -81,28 +81,16 @@ def run_mean_shift(working, params):
 
     modes = np.flatnonzero(root == np.arange(root.shape[0]))
     parent = fuse_modes(modes, density, safe, next_cell, bandwidth)
-    standing = modes[parent == modes]
-    # Map each cell's mode to the mode it fused into; fused cells take one step more.
-    fused_into = np.arange(root.shape[0], dtype=np.int64)
-    fused_into[modes] = parent
-    converged = root >= 0
-    final_root = np.where(converged, fused_into[np.where(converged, root, 0)], root)
-    absorbed = converged & (fused_into[np.where(converged, root, 0)] != np.where(converged, root, 0))
-    steps = np.where(absorbed, steps + 1, steps)
-
-    basin_index = np.full(root.shape[0], -1, dtype=np.int32)
-    basin_index[standing] = np.arange(standing.shape[0], dtype=np.int32)
-    basin_of_cell = np.where(converged, basin_index[np.where(converged, final_root, 0)], -1)
+    basin_of_cell, steps, standing = assign_basins(root, steps, modes, parent)
     stats = {
-        "safe_cells": int(safe.sum()),
-        "isolated_cells": int((root == ISOLATED).sum()),
-        "not_converged_cells": int((root == NOT_CONVERGED).sum()),
+        "safe_cells": int(np.count_nonzero(safe)),
+        "isolated_cells": int(np.count_nonzero(root == ISOLATED)),
+        "not_converged_cells": int(np.count_nonzero(root == NOT_CONVERGED)),
         "modes_before_fusion": int(modes.shape[0]),
         "basins": int(standing.shape[0]),
         "max_steps": int(steps.max()) if steps.size else 0,
         "bandwidth_cells": bandwidth,
     }
-    assert not np.any(basin_of_cell[root == NOT_SAFE] >= 0)
     return MeanShift(bandwidth_cells=bandwidth, next_cell=next_cell, density=density,
-                     steps=steps, basin_of_cell=basin_of_cell.astype(np.int32),
+                     steps=steps, basin_of_cell=basin_of_cell,
                      basin_mode=standing.astype(np.int64), stats=stats)

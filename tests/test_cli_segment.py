@@ -113,3 +113,18 @@ def test_outputs_are_byte_identical_on_one_and_two_threads(tmp_path):
     assert len(files) >= 8
     for name in files:
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
+
+
+def test_unknown_free_option_sets_the_parameter(tmp_path):
+    assert run("segment", SAMPLE, "--unknown", "free", "-o", tmp_path).exit_code == 0
+    record = json.loads((tmp_path / "office" / "segmentation.json").read_text())
+    assert record["params"]["unknown"] == "free"
+
+
+def test_readme_shows_the_pipeline_makefile_that_the_tests_run():
+    def make_blocks(text):
+        return [block.split("```", 1)[0] for block in text.split("```make\n")[1:]]
+
+    readme = make_blocks((REPO / "README.md").read_text())
+    docs = make_blocks((REPO / "docs" / "pipelines.md").read_text())
+    assert readme and readme[0] == docs[0]

@@ -6,10 +6,9 @@ from pathlib import Path
 import click
 
 from ..batch import FAILED, INDEX_HTML, OK, SKIPPED, run_batch
-from ..params import resolve_params
 from . import reports_errors
 from ._options import load_options_from, map_loading_options
-from .segment import parameter_options
+from .segment import parameter_options, params_from_options
 
 EXIT_MAP_FAILED = 1
 
@@ -73,7 +72,8 @@ class _Reporter:
 @map_loading_options
 @click.pass_context
 @reports_errors
-def command(ctx, inputs, out, jobs, config, assignments, images, force, scheduler, timings, **loading):
+def command(ctx, inputs, out, jobs, config, assignments, unknown, images, force, scheduler, timings,
+            **loading):
     """Segment every map in INPUTS... (map.yaml files, folders searched recursively, globs).
 
     Each map's outputs go to OUT/<its path relative to the inputs' common folder>/.
@@ -81,7 +81,7 @@ def command(ctx, inputs, out, jobs, config, assignments, images, force, schedule
     parameters is skipped. Exit code 0 when every map succeeded or was skipped,
     1 when any failed, 2 for a usage error.
     """
-    params = resolve_params(config, assignments)
+    params = params_from_options(config, assignments, unknown)
     load_options = load_options_from(loading)
     reporter = _Reporter(use_bar=sys.stderr.isatty())
     try:

@@ -8,12 +8,11 @@ import click
 from ..api import segment
 from ..errors import SegmapError
 from ..io import load_map
-from ..params import resolve_params
 from ..paths import COSTS, Planner
 from ..writers import write_text
 from . import reports_errors
 from ._options import load_options_from, map_loading_options
-from .segment import parameter_options
+from .segment import parameter_options, params_from_options
 
 
 @click.command("path")
@@ -35,8 +34,8 @@ from .segment import parameter_options
                    "cutting the retrace where the two convergence paths meet.")
 @map_loading_options
 @reports_errors
-def command(map_path, start, goal, output, config, assignments, folder, cost, through_modes,
-            **loading):
+def command(map_path, start, goal, output, config, assignments, unknown, folder, cost,
+            through_modes, **loading):
     """Plan a route from --from to --to over MAP's regions.
 
     Prints (or writes with -o) {start, goal, frame_id, length_m, min_clearance_m,
@@ -49,7 +48,7 @@ def command(map_path, start, goal, output, config, assignments, folder, cost, th
                               "drop -c/--set or drop --segmentation")
         planner = Planner.from_folder(folder, grid)
     else:
-        planner = Planner.from_segmentation(segment(grid, resolve_params(config, assignments)))
+        planner = Planner.from_segmentation(segment(grid, params_from_options(config, assignments, unknown)))
     route = planner.route(start, goal, cost=cost, through_modes=through_modes)
     text = json.dumps(route.to_dict(start, goal), allow_nan=False)
     if output is None:

@@ -5,19 +5,32 @@ from pathlib import Path
 import click
 
 from ..errors import SegmapError
-from ..params import resolve_params
+from ..params import UNKNOWN_POLICIES, resolve_params
 from ..pipeline import map_stem, segment_map
 from . import reports_errors
 from ._options import load_options_from, map_loading_options
 
 
 def parameter_options(func):
-    """``-c CONFIG`` and ``--set key=value``, shared by the commands that segment."""
+    """``-c CONFIG``, ``--set key=value`` and ``--unknown``, shared by the commands that segment.
+
+    The command receives ``config``, ``assignments`` and ``unknown``; it turns
+    them into parameters with :func:`params_from_options`.
+    """
+    func = click.option("--unknown", type=click.Choice(UNKNOWN_POLICIES), default=None,
+                        help="How unknown cells count: as obstacles (the default, as in the "
+                             "paper) or as free space. Same as --set unknown=...")(func)
     func = click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE",
                         help="Override one parameter (repeatable), e.g. --set bandwidth=2.0.")(func)
     func = click.option("-c", "--config", type=click.Path(dir_okay=False, path_type=Path),
                         help="YAML preset of parameters (see configs/).")(func)
     return func
+
+
+def params_from_options(config, assignments, unknown=None):
+    """The parameters that ``-c``, ``--set`` and ``--unknown`` ask for."""
+    extra = (f"unknown={unknown}",) if unknown else ()
+    return resolve_params(config, tuple(assignments) + extra)
 
 
 @click.command("segment")
@@ -30,10 +43,10 @@ def parameter_options(func):
 @map_loading_options
 @click.pass_context
 @reports_errors
-def command(ctx, maps, out, config, assignments, timings, **loading):
+def command(ctx, maps, out, config, assignments, unknown, timings, **loading):
     """Segment MAP... (map.yaml or image files) into regions; writes OUT/<stem>/ per map:
     labels.png, regions.png, overlay.png, segmentation.json and the graph and path files."""
-    params = resolve_params(config, assignments)
+    params = params_from_options(config, assignments, unknown)
     load_options = load_options_from(loading)
     stems = [map_stem(m) for m in maps]
     clashes = sorted({s for s in stems if stems.count(s) > 1})

@@ -8,6 +8,18 @@ _NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 
 
 @njit(cache=True)
+def _on_frontier(labels, passable, r, c):
+    # A labelled cell the waves can start from: one with an unlabelled passable neighbour.
+    height, width = labels.shape
+    for k in range(8):
+        rr = r + _NEIGHBOUR_ROWS[k]
+        cc = c + _NEIGHBOUR_COLS[k]
+        if 0 <= rr < height and 0 <= cc < width and labels[rr, cc] < 0 and passable[rr, cc]:
+            return True
+    return False
+
+
+@njit(cache=True)
 def geodesic_fill(labels, passable):
     """Grow labels through passable cells, breadth first over 8-neighbours.
 
@@ -33,7 +45,7 @@ def geodesic_fill(labels, passable):
     tail = 0
     for r in range(height):
         for c in range(width):
-            if labels[r, c] >= 0:
+            if labels[r, c] >= 0 and _on_frontier(labels, passable, r, c):
                 queue[tail] = r * width + c
                 tail += 1
     seeds = tail
@@ -94,7 +106,7 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
     queued = np.zeros(n, dtype=np.bool_)
     for r in range(height):
         for c in range(width):
-            if labels[r, c] >= 0:
+            if labels[r, c] >= 0 and _on_frontier(labels, passable, r, c):
                 i = r * width + c
                 level = min(int(distance[r, c] * levels_per_cell), top)
                 if tail[level] < 0:
@@ -133,6 +145,4 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
             else:
                 link[tail[level]] = j
             tail[level] = j
-            if level > current:
-                current = level
     return filled

@@ -202,43 +202,45 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     """
     height, width = labels.shape
     n = height * width
-    owner = np.full(n, -1, dtype=np.int64)
-    side = np.zeros(n, dtype=np.int64)
-    steps = np.zeros(n, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int64)
+    # owner = 2 * border + side, or -1; int32 keeps the wave's memory traffic down
+    owner = np.full(n, -1, dtype=np.int32)
+    queue = np.empty(n, dtype=np.int32)
     peaks = np.full((n_borders, 2), -np.inf)
     tail = 0
     for k in range(seeds.shape[0]):
         i = seeds[k]
         if owner[i] < 0:
-            owner[i] = seed_border[k]
-            side[i] = seed_side[k]
+            owner[i] = 2 * seed_border[k] + seed_side[k]
             queue[tail] = i
             tail += 1
     head = 0
+    step = 0
     while head < tail:
-        i = queue[head]
-        head += 1
-        r = i // width
-        c = i - r * width
-        border = owner[i]
-        if distance[r, c] > peaks[border, side[i]]:
-            peaks[border, side[i]] = distance[r, c]
-        if steps[i] >= max_steps:
-            continue
-        own = labels[r, c]
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                rr = r + dr
-                cc = c + dc
-                if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                    continue
-                j = rr * width + cc
-                if owner[j] >= 0 or labels[rr, cc] != own:
-                    continue
-                owner[j] = border
-                side[j] = side[i]
-                steps[j] = steps[i] + 1
-                queue[tail] = j
-                tail += 1
+        level_end = tail
+        while head < level_end:
+            i = queue[head]
+            head += 1
+            r = i // width
+            c = i - r * width
+            tag = owner[i]
+            border = tag // 2
+            side = tag - 2 * border
+            if distance[r, c] > peaks[border, side]:
+                peaks[border, side] = distance[r, c]
+            if step >= max_steps:
+                continue
+            own = labels[r, c]
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                        continue
+                    j = rr * width + cc
+                    if owner[j] >= 0 or labels[rr, cc] != own:
+                        continue
+                    owner[j] = tag
+                    queue[tail] = j
+                    tail += 1
+        step += 1
     return peaks

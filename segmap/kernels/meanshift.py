@@ -442,3 +442,51 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth):
                     parent[q] = modes[k]
                     next_cell[modes[q]] = modes[k]
     return parent
+
+
+@njit(cache=True, parallel=True)
+def assign_basins(root, steps, modes, parent):
+    """Basin of every cell after the fusion of modes, and its steps to the basin's mode.
+
+    ``modes`` are the cells that were their own mode and ``parent`` the mode
+    each fused into (itself if it stands). Standing modes become basins
+    0..n-1 in raster order; a cell whose mode fused into another takes one
+    step more (the jump between the two modes).
+
+    Returns
+    -------
+    basin_of_cell : ndarray of int32
+        -1 where the cell has no basin.
+    steps : ndarray of int64
+    standing : ndarray of int64
+        The standing modes, one per basin.
+    """
+    n = root.shape[0]
+    m = modes.shape[0]
+    basin_of_mode = np.full(m, -1, dtype=np.int32)
+    count = 0
+    for k in range(m):
+        if parent[k] == modes[k]:
+            basin_of_mode[k] = count
+            count += 1
+    standing = np.empty(count, dtype=np.int64)
+    for k in range(m):
+        if basin_of_mode[k] >= 0:
+            standing[basin_of_mode[k]] = modes[k]
+    slot = np.full(n, -1, dtype=np.int32)
+    for k in range(m):
+        slot[modes[k]] = k
+    for k in range(m):
+        if basin_of_mode[k] < 0:
+            basin_of_mode[k] = basin_of_mode[slot[parent[k]]]
+    basin_of_cell = np.full(n, -1, dtype=np.int32)
+    new_steps = steps.copy()
+    for i in prange(n):
+        r = root[i]
+        if r < 0:
+            continue
+        k = slot[r]
+        basin_of_cell[i] = basin_of_mode[k]
+        if parent[k] != modes[k]:
+            new_steps[i] += 1
+    return basin_of_cell, new_steps, standing

@@ -1,0 +1,88 @@
+"""The ablation table of the README: each step of segmap's pipeline switched off in turn.
+
+Runs the segmentation in-process on the shared benchmark half (plain and
+furnished maps, scored against the plain ground truth) and prints a Markdown
+table of mean Bormann recall/precision, MAORIS MCC (mean and median), our F1
+and the median seconds per map. `make ablation` runs it.
+"""
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
+sys.path.insert(0, str(ROOT))
+
+#: (row name, parameter changes against configs/default.yaml, or a preset file)
+VARIANTS = [
+    ("segmap defaults (configs/default.yaml)", {}),
+    ("without fusion", {"fusion_ratio": None}),
+    ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
+    ("clutter not labelled", {"label_clutter": False}),
+    ("clutter of any shape (no compactness test)", {"clutter_elongation": None}),
+    ("breadth-first fill instead of widest-first", {"fill_order": "geodesic"}),
+    ("no minimum region area", {"min_region_area": 0.0}),
+    ("the seed method: all of the above off", {"fusion_ratio": None, "clutter_area": 0.0,
+                                               "fill_order": "geodesic", "min_region_area": 0.0}),
+    ("configs/paper.yaml (the paper's parameters, safe cells only)", ROOT / "configs" / "paper.yaml"),
+]
+
+
+def score(variant):
+    from segmap.api import segment
+    from segmap.evaluation import evaluate_pair, read_ground_truth
+    from segmap.io import load_map
+    from segmap.params import from_mapping, resolve_params
+
+    name, changes = variant
+    if isinstance(changes, Path):
+        params = resolve_params(changes)
+    else:
+        base = resolve_params(ROOT / "configs" / "default.yaml").to_dict()
+        params = from_mapping({**base, **changes})
+    rows = {}
+    for kind in ("maps", "maps_furnished"):
+        results = []
+        for image in sorted((BENCHMARK / kind).glob("*.png")):
+            grid = load_map(image, resolution=0.05, free_above=250)
+            start = time.perf_counter()
+            labels = segment(grid, params).labels
+            seconds = time.perf_counter() - start
+            result = evaluate_pair(labels, read_ground_truth(BENCHMARK / "ground_truth" / image.name))
+            result["seconds"] = seconds
+            results.append(result)
+        rows[kind] = results
+    return name, rows
+
+
+def summary(results):
+    mean = lambda key: statistics.fmean(r[key] for r in results)  # noqa: E731
+    median = lambda key: statistics.median(r[key] for r in results)  # noqa: E731
+    return (f"{100 * mean('bormann_recall'):.1f} / {100 * mean('bormann_precision'):.1f} | "
+            f"{mean('maoris_mcc'):.2f} / {median('maoris_mcc'):.2f} | {mean('f1'):.2f}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args()
+    if not BENCHMARK.is_dir():
+        sys.exit("ablation: ../shared/datasets/ipa_benchmark is absent")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    print("| variant | plain R / P | plain MCC mean / median | plain F1 | furnished R / P "
+          "| furnished MCC mean / median | furnished F1 | s per map (median) |")
+    print("|---|---|---|---|---|---|---|---|")
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for name, rows in pool.map(score, VARIANTS):
+            seconds = statistics.median(r["seconds"] for r in rows["maps"])
+            print(f"| {name} | {summary(rows['maps'])} | {summary(rows['maps_furnished'])} "
+                  f"| {seconds:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
