@@ -8,7 +8,7 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
-from .fusion import borders, fuse_by_saddle, near_border_widths
+from .fusion import fuse_by_saddle, near_border_widths
 from .meanshift import MeanShift, run_mean_shift
 from .params import Params
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
@@ -124,13 +124,12 @@ def segment(grid, params=None):
 
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
+    pairs, counts, saddles = label_adjacency(basin_labels, distance)
     if params.fusion_ratio is not None and n_basins > 1:
-        pairs, saddles = borders(basin_labels, distance)
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio)
     cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
-    pairs, counts = label_adjacency(basin_labels)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
     lap("merge")

@@ -2,49 +2,30 @@
 
 The mean-shift splits elongated and large open areas into several basins (the
 paper's own future work). Two neighbouring parts of one area meet across a
-border nearly as wide as the area itself, while two rooms meet in a doorway
-much narrower than at least one of them. Measured by the distance to the
-nearest obstacle, the *saddle* of a border (its widest point) is compared with
-the higher of the two *peaks* (the widest point of each side):
+border about as wide as the space on either side of it, while at a doorway
+the space widens right behind the border, on one side at least. Measured by
+the distance to the nearest obstacle, the *saddle* of a border (its widest
+point) is compared with the widest point found within ``fusion_reach`` of the
+border on each side:
 
-    score = saddle / max(peak_a, peak_b)
+    score = saddle / max(width_a, width_b)
 
 Pairs are fused, best score first, while the score is at least the fusion
-ratio; a fused region's peak is the higher of its parts', so a corridor that
-was fused along its length does not then swallow the hall it opens into.
-Comparing with the *lower* peak instead (plain persistence) fuses a narrow
-corridor into every room it opens onto.
+ratio; a fused border keeps the larger saddle and widths of the borders it
+is made of. Looking only near the border keeps the test local: a corridor
+whose far end opens into a hall is judged by its own width where two of its
+pieces meet, and comparing with the peaks of whole regions instead (plain
+persistence) either fuses a narrow corridor into every room it opens onto
+(lower peak) or never fuses the pieces of a corridor with a wide bay (higher
+peak). Tried on the shared benchmark half: mean Bormann recall 91 -> 97.5 at
+unchanged precision.
 """
 
 import heapq
 
 import numpy as np
 
-from .kernels.labels import border_cells, border_saddles, label_maxima, near_border_peaks
-
-
-def basin_peaks(basin_labels, distance, n_basins):
-    """Largest distance to an obstacle within each basin (index = basin)."""
-    return label_maxima(distance, basin_labels + 1, n_basins)[1:]
-
-
-def borders(basin_labels, distance):
-    """Touching basin pairs with their saddle (largest min-distance across the border).
-
-    Returns
-    -------
-    pairs : ndarray of int64, shape (n, 2)
-    saddles : ndarray of float64, shape (n,)
-    """
-    touching, values = border_saddles(np.ascontiguousarray(basin_labels), distance)
-    if touching.shape[0] == 0:
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0)
-    base = int(touching[:, 1].max()) + 1
-    keys = touching[:, 0] * base + touching[:, 1]
-    unique, inverse = np.unique(keys, return_inverse=True)
-    saddles = np.full(unique.shape[0], -np.inf)
-    np.maximum.at(saddles, inverse, values)
-    return np.stack([unique // base, unique % base], axis=1), saddles
+from .kernels.labels import border_cells, near_border_peaks
 
 
 def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio):
@@ -54,7 +35,7 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio):
     ----------
     partition : segmap.regions.Partition
     pairs, saddles : ndarray
-        Touching basin pairs and their saddles (:func:`borders`).
+        Touching basin pairs and their saddles (:func:`segmap.regions.label_adjacency`).
     side_peaks : ndarray of float64, shape (len(pairs), 2)
         How wide each side of each border gets (:func:`near_border_widths`).
     ratio : float

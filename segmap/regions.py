@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels.fill import clearance_fill, geodesic_fill
-from .kernels.labels import label_maxima, neighbour_pairs
+from .kernels.labels import border_saddles, label_maxima
 
 
 @dataclass(frozen=True)
@@ -83,21 +83,38 @@ def fill_free_space(labels, passable, distance=None, levels_per_cell=4):
     return int(clearance_fill(labels, passable, distance, levels_per_cell))
 
 
-def label_adjacency(labels):
-    """Pairs of labels that are 8-neighbours somewhere, with the number of touching cell pairs.
+def label_adjacency(labels, distance):
+    """Pairs of labels that are 8-neighbours somewhere, with how they touch.
+
+    Parameters
+    ----------
+    labels : ndarray of int32
+        Labels below 0 are ignored.
+    distance : ndarray of float64
+        Distance to the nearest obstacle, for the saddles.
 
     Returns
     -------
     pairs : ndarray of int64, shape (n, 2)
-        ``(a, b)`` with ``0 <= a < b``; labels below 0 are ignored.
+        ``(a, b)`` with ``0 <= a < b``, sorted.
     counts : ndarray of int64, shape (n,)
+        Touching cell pairs along each border.
+    saddles : ndarray of float64, shape (n,)
+        The widest point of each border: the largest min(distance) over its
+        touching cell pairs.
     """
-    touching = neighbour_pairs(np.ascontiguousarray(labels))
+    touching, values = border_saddles(np.ascontiguousarray(labels), distance)
     if touching.shape[0] == 0:
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
     base = int(touching[:, 1].max()) + 1
-    keys, counts = np.unique(touching[:, 0] * base + touching[:, 1], return_counts=True)
-    return np.stack([keys // base, keys % base], axis=1), counts
+    keys = touching[:, 0] * base + touching[:, 1]
+    order = np.argsort(keys, kind="stable")
+    keys, values = keys[order], values[order]
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    unique = keys[starts]
+    counts = np.diff(np.r_[starts, keys.shape[0]])
+    saddles = np.maximum.reduceat(values, starts)
+    return np.stack([unique // base, unique % base], axis=1), counts, saddles
 
 
 class Partition:

@@ -82,39 +82,9 @@ def label_maxima(values, labels, n_labels):
 
 
 @njit(cache=True)
-def neighbour_pairs(labels):
-    """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
-    once per touching cell pair; the caller counts them."""
-    height, width = labels.shape
-    count = 0
-    for phase in range(2):
-        if phase == 1:
-            out = np.empty((count, 2), dtype=np.int64)
-            count = 0
-        for r in range(height):
-            for c in range(width):
-                a = labels[r, c]
-                if a < 0:
-                    continue
-                # right, down-left, down, down-right: each unordered pair once
-                for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
-                    rr = r + dr
-                    cc = c + dc
-                    if rr >= height or cc < 0 or cc >= width:
-                        continue
-                    b = labels[rr, cc]
-                    if b < 0 or b == a:
-                        continue
-                    if phase == 1:
-                        out[count, 0] = min(a, b)
-                        out[count, 1] = max(a, b)
-                    count += 1
-    return out
-
-
-@njit(cache=True)
 def border_saddles(labels, distance):
-    """Like :func:`neighbour_pairs`, with min(distance) of each touching cell pair.
+    """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
+    once per touching cell pair, with min(distance) of the two cells.
 
     Returns
     -------
