@@ -118,10 +118,14 @@ def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
     ``centres`` are fractional (row, col) pairs in the image frame.
     """
     n = int(labels.max()) if labels.size else 0
-    base = map_greys(cells).astype(np.float64)[..., None].repeat(3, axis=2)
-    colour = region_colours(n)[labels].astype(np.float64)
-    mask = (labels > 0)[..., None]
-    out = np.where(mask, (1 - alpha) * base + alpha * colour, base)
+    # Every pixel is one of (n + 1) labels over one of three cell states: blend
+    # the (n + 1) x 3 combinations once and look each pixel up.
+    greys = _GREY_OF_STATE.astype(np.float64)[None, :, None]
+    colours = region_colours(n).astype(np.float64)[:, None, :]
+    table = np.where(np.arange(n + 1)[:, None, None] > 0,
+                     (1 - alpha) * greys + alpha * colours, np.broadcast_to(greys, (n + 1, 3, 3)))
+    table = np.round(table).astype(np.uint8).reshape(-1, 3)
+    out = table[labels.astype(np.int64) * 3 + cells]
     height, width = labels.shape
     radius = marker_radius or max(2, int(round(min(height, width) / 150)))
     for row, col in centres:
@@ -136,7 +140,7 @@ def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
         patch = out[r0:r1, c0:c1]
         patch[disc] = (255, 255, 255)
         patch[ring] = (20, 20, 20)
-    return np.round(out).astype(np.uint8)
+    return out
 
 
 # -- a segmentation's output folder ------------------------------------------
