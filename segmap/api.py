@@ -116,7 +116,9 @@ def segment(grid, params=None):
         distance = distance_m / grid.resolution
     else:
         distance = distance_to_false(np.ascontiguousarray(open_space))
-    labelled = open_space & (passable | (grid.cells == OCCUPIED)) if params.label_clutter else passable
+    # With label_clutter the fill also crosses clutter (furniture, unobserved specks): its cells
+    # are then labelled with their room.
+    labelled = open_space | passable if params.label_clutter else passable
     basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
     if params.fill:
         fill_free_space(basin_labels, labelled, distance if params.fill_order == "clearance" else None)

@@ -72,16 +72,18 @@ class WorkingGrid:
 def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
-    Occupied 8-connected components of at most ``clutter_area`` m^2 are
-    left out (noise, furniture); unknown cells are never left out.
+    Clutter is left out: the 8-connected components of these cells of at most
+    ``clutter_area`` m^2 that are compact (see :func:`remove_small_components`),
+    such as furniture, noise and single unobserved cells inside a room. The
+    unknown canvas around a map joins the walls, so it is never clutter.
     """
-    occupied = grid.cells == OCCUPIED
-    if clutter_area > 0:
-        occupied = remove_small_components(occupied, clutter_area / grid.resolution ** 2,
-                                           clutter_elongation)
+    obstacles = grid.cells == OCCUPIED
     if unknown == "occupied":
-        return occupied | (grid.cells == UNKNOWN)
-    return occupied
+        obstacles |= grid.cells == UNKNOWN
+    if clutter_area > 0:
+        obstacles = remove_small_components(obstacles, clutter_area / grid.resolution ** 2,
+                                            clutter_elongation)
+    return obstacles
 
 
 def remove_small_components(mask, max_cells, max_elongation=None):
