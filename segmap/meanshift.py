@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, fuse_modes,
-                                kernel_density, mean_shift_successors, resolve_chains)
+from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
+                                fuse_modes, kernel_density, mean_shift_successors, resolve_chains)
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,8 +74,9 @@ def run_mean_shift(working, params):
     epsilon = params.epsilon / working.resolution
     clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
     safe = np.ascontiguousarray(working.safe)
-    density = kernel_density(clearance, safe, bandwidth)
-    next_cell = mean_shift_successors(clearance, density, safe, bandwidth, epsilon,
+    prefix = clearance_prefix_sums(clearance, safe)
+    density = kernel_density(safe, prefix, bandwidth)
+    next_cell = mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon,
                                       params.weighting == "literal")
     root, steps = resolve_chains(next_cell, density, params.max_iterations)
 

@@ -8,7 +8,7 @@ from scipy.optimize import linear_sum_assignment
 from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from segmap.kernels.meanshift import kernel_density, segment_is_clear
+from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density, segment_is_clear
 from segmap.params import Params, resolve_params
 
 from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_border
@@ -143,7 +143,7 @@ def test_density_kernel_matches_a_direct_sum():
     safe = rng.random((30, 40)) > 0.2
     clearance = rng.random((30, 40))
     b = 5
-    fast = kernel_density(clearance, safe, b).reshape(safe.shape)
+    fast = kernel_density(safe, clearance_prefix_sums(clearance, safe), b).reshape(safe.shape)
     rows, cols = np.mgrid[:30, :40]
     for r, c in [(0, 0), (10, 17), (29, 39), (15, 3)]:
         if not safe[r, c]:

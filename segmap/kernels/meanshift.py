@@ -30,9 +30,13 @@ STEP_COLS = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
 
 
 @njit(cache=True, parallel=True)
-def row_prefix_sums(weight):
-    """Prefix sums along each row of w, w*col and w*col^2 (shape (H, W + 1))."""
-    height, width = weight.shape
+def clearance_prefix_sums(clearance, safe):
+    """Row-wise prefix sums of w, w*col and w*col^2, w = D~ on safe cells and 0 elsewhere.
+
+    Both the density and the shifts read their disc sums from these, one
+    subtraction per row of the disc. Shape (H, W + 1) each.
+    """
+    height, width = safe.shape
     pw = np.zeros((height, width + 1))
     pwc = np.zeros((height, width + 1))
     pwcc = np.zeros((height, width + 1))
@@ -41,7 +45,7 @@ def row_prefix_sums(weight):
         swc = 0.0
         swcc = 0.0
         for c in range(width):
-            w = weight[r, c]
+            w = clearance[r, c] if safe[r, c] else 0.0
             sw += w
             swc += w * c
             swcc += w * c * c
@@ -216,7 +220,7 @@ def _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths, bandwidth, eps
 
 
 @njit(cache=True, parallel=True)
-def mean_shift_successors(clearance, density, safe, bandwidth, epsilon, literal):
+def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, literal):
     """Successor of every working cell under one constrained mean-shift step.
 
     Parameters
@@ -228,6 +232,8 @@ def mean_shift_successors(clearance, density, safe, bandwidth, epsilon, literal)
         the last step of a shift that converged to within a cell.
     safe : ndarray of bool, shape (H, W)
         The samples, and the cells a shift may cross.
+    prefix : tuple of ndarray
+        :func:`clearance_prefix_sums` of ``clearance`` and ``safe``.
     bandwidth : int
         Kernel radius b in cells.
     epsilon : float
@@ -242,8 +248,7 @@ def mean_shift_successors(clearance, density, safe, bandwidth, epsilon, literal)
         or ``ISOLATED``.
     """
     height, width = safe.shape
-    weight = np.where(safe, clearance, 0.0)
-    pw, pwc, _ = row_prefix_sums(weight)
+    pw, pwc, _ = prefix
     halfwidths = _halfwidth_table(bandwidth)
     next_cell = np.full(height * width, NOT_SAFE, dtype=np.int64)
     # Iterating over the safe cells only keeps the two threads' shares even.
@@ -268,15 +273,14 @@ def _halfwidth_table(radius):
 
 
 @njit(cache=True, parallel=True)
-def kernel_density(clearance, safe, bandwidth):
+def kernel_density(safe, prefix, bandwidth):
     """Clearance-weighted Epanechnikov density of every safe cell (eq. 3 with weights).
 
     f(p) = sum over safe u with |u - p| <= b of D~(u) (1 - |u - p|^2 / b^2),
     unnormalised; 0 on cells that are not safe.
     """
     height, width = safe.shape
-    weight = np.where(safe, clearance, 0.0)
-    pw, pwc, pwcc = row_prefix_sums(weight)
+    pw, pwc, pwcc = prefix
     halfwidths = _halfwidth_table(bandwidth)
     b2 = float(bandwidth * bandwidth)
     density = np.zeros(height * width)
