@@ -65,7 +65,6 @@ the file, never another exception. The loader writes no file.
 
 import io
 import math
-import os
 import re
 import warnings
 from dataclasses import dataclass

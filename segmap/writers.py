@@ -2,11 +2,17 @@
 same folder, then a rename, so a run stopped at any moment leaves either the
 old file or the new one, never half of one."""
 
+import io
 import json
 import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from .grid import UNKNOWN
 
 
 @contextmanager
@@ -55,13 +61,6 @@ def write_json(path, obj):
 
 
 # -- images -------------------------------------------------------------------
-import io as _io
-
-import numpy as np
-from PIL import Image
-
-from .grid import OCCUPIED, UNKNOWN
-
 _GOLDEN = 0.6180339887498949
 FREE_GREY, UNKNOWN_GREY, OBSTACLE_GREY = 255, 160, 0
 
@@ -83,6 +82,7 @@ def region_colours(n_regions):
     return rgb
 
 
+# Indexed by cell state: FREE = 0, OCCUPIED = 1, UNKNOWN = 2.
 _GREY_OF_STATE = np.array([FREE_GREY, OBSTACLE_GREY, UNKNOWN_GREY], dtype=np.uint8)
 
 
@@ -93,7 +93,7 @@ def map_greys(cells):
 
 def png_bytes(array, mode=None):
     """PNG encoding of an array; the same array always gives the same bytes."""
-    buffer = _io.BytesIO()
+    buffer = io.BytesIO()
     Image.fromarray(array, mode=mode).save(buffer, format="PNG", optimize=False, compress_level=1)
     return buffer.getvalue()
 
