@@ -56,6 +56,17 @@ def clearance_prefix_sums(clearance, safe):
 
 
 @njit(cache=True)
+def _disc_row(halfwidths, radius, r, c, dr, height, width):
+    # Row r + dr of the disc around (r, c), clipped to the grid, as (row, first col, end col);
+    # the span is empty (end <= first) where the row is off the grid.
+    rr = r + dr
+    if rr < 0 or rr >= height:
+        return rr, 0, 0
+    h = halfwidths[radius, abs(dr)]
+    return rr, max(c - h, 0), min(c + h + 1, width)
+
+
+@njit(cache=True)
 def _disc_moments(pw, pwc, halfwidths, radius, r, c):
     height = pw.shape[0]
     width = pw.shape[1] - 1
@@ -63,12 +74,7 @@ def _disc_moments(pw, pwc, halfwidths, radius, r, c):
     swr = 0.0
     swc = 0.0
     for dr in range(-radius, radius + 1):
-        rr = r + dr
-        if rr < 0 or rr >= height:
-            continue
-        h = halfwidths[radius, abs(dr)]
-        c0 = max(c - h, 0)
-        c1 = min(c + h + 1, width)
+        rr, c0, c1 = _disc_row(halfwidths, radius, r, c, dr, height, width)
         if c1 <= c0:
             continue
         row_w = pw[rr, c1] - pw[rr, c0]
@@ -291,12 +297,7 @@ def kernel_density(safe, prefix, bandwidth):
         c = i - r * width
         total = 0.0
         for dr in range(-bandwidth, bandwidth + 1):
-            rr = r + dr
-            if rr < 0 or rr >= height:
-                continue
-            h = halfwidths[bandwidth, abs(dr)]
-            c0 = max(c - h, 0)
-            c1 = min(c + h + 1, width)
+            rr, c0, c1 = _disc_row(halfwidths, bandwidth, r, c, dr, height, width)
             if c1 <= c0:
                 continue
             sw = pw[rr, c1] - pw[rr, c0]

@@ -50,6 +50,23 @@ def _point_clearance(passable, distance, r, c):
 
 
 @njit(cache=True)
+def _grid_line_cuts(a0, a1, delta, cuts, n):
+    # Append to cuts[n:] the fractions of a segment (a0 -> a1 along one axis) where it
+    # crosses a cell boundary of that axis; returns the new count.
+    if delta == 0.0:
+        return n
+    lo = min(a0, a1)
+    hi = max(a0, a1)
+    line = np.floor(lo + 0.5) + 0.5
+    while line < hi:
+        if line > lo:
+            cuts[n] = (line - a0) / delta
+            n += 1
+        line += 1.0
+    return n
+
+
+@njit(cache=True)
 def segment_clearance(passable, distance, r0, c0, r1, c1):
     """Whether a segment is free at full resolution, and its least clearance.
 
@@ -74,24 +91,8 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
     n += 1
     cuts[n] = 1.0
     n += 1
-    if dr != 0.0:
-        lo = min(r0, r1)
-        hi = max(r0, r1)
-        line = np.floor(lo + 0.5) + 0.5
-        while line < hi:
-            if line > lo:
-                cuts[n] = (line - r0) / dr
-                n += 1
-            line += 1.0
-    if dc != 0.0:
-        lo = min(c0, c1)
-        hi = max(c0, c1)
-        line = np.floor(lo + 0.5) + 0.5
-        while line < hi:
-            if line > lo:
-                cuts[n] = (line - c0) / dc
-                n += 1
-            line += 1.0
+    n = _grid_line_cuts(r0, r1, dr, cuts, n)
+    n = _grid_line_cuts(c0, c1, dc, cuts, n)
     cuts = np.sort(cuts[:n])
     lowest = np.inf
     if dr == 0.0 and dc == 0.0:
