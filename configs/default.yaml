@@ -13,6 +13,13 @@ unknown: occupied
 clutter_area: 1.0
 clutter_elongation: 2.0
 label_clutter: true
+label_furniture: true
+outline_solidity: 0.75
+outline_rectangularity: 0.9
+furniture_door_margin: 0.4
+furniture_min_width: 0.2
+furniture_max_area: 20.0
+furniture_elongation: 8.0
 fill_order: clearance
 fusion_ratio: 0.8
 fusion_reach: 1.5

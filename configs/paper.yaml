@@ -16,4 +16,5 @@ fill: false
 unknown: occupied
 clutter_area: 0.0
 label_clutter: false
+label_furniture: false
 fusion_ratio: null

@@ -8,11 +8,12 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
+from .furniture import label_furniture
 from .fusion import fuse_by_saddle, near_border_widths
 from .meanshift import MeanShift, run_mean_shift
 from .params import Params
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
-                      merge_small_regions)
+                      merge_small_regions, recount_cells)
 
 
 @dataclass(eq=False)
@@ -139,6 +140,16 @@ def segment(grid, params=None):
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")
+    if params.label_furniture:
+        labels = label_furniture(labels, ~(labelled | (labels > 0)), grid.resolution,
+                                 door_margin=params.furniture_door_margin,
+                                 min_width=params.furniture_min_width,
+                                 solidity=params.outline_solidity,
+                                 rectangularity=params.outline_rectangularity,
+                                 max_area=params.furniture_max_area,
+                                 max_elongation=params.furniture_elongation)
+        regions = recount_cells(regions, labels, grid.resolution)
+        lap("furniture")
     timings["total"] = sum(timings.values())
     return Segmentation(grid=grid, params=params, working=working, mean_shift=mean_shift,
                         labels=labels, basin_labels=basin_labels,

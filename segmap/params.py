@@ -88,6 +88,33 @@ class Params:
         Label clutter cells with the region around them, so a table belongs
         to its room as people count it (``labels.png`` then has labels on
         those occupied cells); ``False`` labels free cells only.
+    label_furniture : bool
+        Label the obstacle cells inside a room-like region's outline (desks
+        and cupboards against its walls, which merge with the wall and are
+        not clutter) with that region, in ``labels.png`` only; the free-space
+        regions, graph and paths do not change (see :mod:`segmap.furniture`).
+    outline_solidity : float
+        A region has an outline only if it fills at least this share (0..1]
+        of its convex hull; bent corridors and halls with wings do not.
+    outline_rectangularity : float
+        A region filling at least this share (0..1] of its smallest bounding
+        rectangle takes the rectangle as its outline, so a desk in a corner is
+        labelled whole; below it the outline is the convex hull.
+    furniture_door_margin : float
+        Region cells nearer than this (metres) to another region are left out
+        of the outline, so a room's stub in its doorway does not stretch the
+        outline across the wall beside the door.
+    furniture_min_width : float
+        Parts of the claimed obstacle cells narrower than about this (metres)
+        stay unlabelled: the stair-step pixels of a slanted wall that an
+        outline grazes.
+    furniture_max_area : float
+        Largest piece of furniture (m^2, 8-connected): a larger obstacle
+        inside an outline is a block of the building and stays unlabelled.
+    furniture_elongation : float
+        Only pieces whose area is at most this many times that of their
+        largest inscribed disc are furniture (a 0.6 x 2 m desk is about 4, a
+        0.3 m wall 3 m long that an outline runs along about 13).
     """
 
     sigma: float = 0.5
@@ -106,6 +133,13 @@ class Params:
     fusion_ratio: float | None = 0.8
     fusion_reach: float = 1.5
     label_clutter: bool = True
+    label_furniture: bool = True
+    outline_solidity: float = 0.75
+    outline_rectangularity: float = 0.9
+    furniture_door_margin: float = 0.4
+    furniture_min_width: float = 0.2
+    furniture_max_area: float = 20.0
+    furniture_elongation: float = 8.0
 
     def __post_init__(self):
         _check_positive(self, "sigma")
@@ -135,7 +169,17 @@ class Params:
         if self.clutter_elongation is not None:
             _check_positive(self, "clutter_elongation")
         _check_positive(self, "fusion_reach")
-        for name in ("fill", "label_clutter"):
+        for name in ("outline_solidity", "outline_rectangularity"):
+            _check_positive(self, name)
+            if getattr(self, name) > 1:
+                raise SegmapError(f"{name} must be in (0, 1], got {getattr(self, name)}")
+        for name in ("furniture_max_area", "furniture_elongation"):
+            _check_positive(self, name)
+        for name in ("furniture_door_margin", "furniture_min_width"):
+            _check_number(self, name)
+            if getattr(self, name) < 0:
+                raise SegmapError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("fill", "label_clutter", "label_furniture"):
             if not isinstance(getattr(self, name), bool):
                 raise SegmapError(f"{name} must be true or false, got {getattr(self, name)!r}")
 

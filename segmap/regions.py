@@ -8,7 +8,7 @@ longest border with, and isolated specks are dropped.
 """
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,7 +30,8 @@ class Region:
     x, y : float
         The centre in world metres.
     area_m2 : float
-        Area of the region's free cells.
+        Area of the map cells labelled with ``id`` (free cells, and the
+        clutter and furniture given to the region).
     n_cells : int
         Number of map cells labelled with ``id``.
     max_clearance : float
@@ -227,6 +228,12 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
             basins=tuple(int(b) for b in sorted(members[root]))))
     return labels.astype(np.int32), regions, region_of_basin[:-1] if n_basins else region_of_basin[:0]
 
+
+def recount_cells(regions, labels, resolution):
+    """``regions`` with ``n_cells`` and ``area_m2`` counted again from ``labels``."""
+    n_cells = np.bincount(labels.ravel(), minlength=len(regions) + 1)
+    return [replace(region, n_cells=int(n_cells[region.id]),
+                    area_m2=float(n_cells[region.id] * resolution ** 2)) for region in regions]
 
 
 def clearest_cell_of(working, mode, distance_m, labels, region_id):

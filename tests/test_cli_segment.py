@@ -52,10 +52,12 @@ def test_region_centres_lie_in_their_regions_in_world_metres(tmp_path):
         assert labels[int(rows), int(cols)] == region["id"]
 
 
-def test_cropped_run_maps_back_to_the_original_frame(tmp_path):
+@pytest.mark.parametrize("furniture", ["false", "true"])
+def test_cropped_run_maps_back_to_the_original_frame(tmp_path, furniture):
     ros = shared_path("datasets", "ros_maps", "turtlebot_ctrl_room", "ctrl_room.yaml")
-    assert run("segment", ros, "-o", tmp_path / "full").exit_code == 0
-    assert run("segment", ros, "--crop", "-o", tmp_path / "crop").exit_code == 0
+    option = ("--set", f"label_furniture={furniture}")
+    assert run("segment", ros, *option, "-o", tmp_path / "full").exit_code == 0
+    assert run("segment", ros, *option, "--crop", "-o", tmp_path / "crop").exit_code == 0
     full = json.loads((tmp_path / "full" / "ctrl_room" / "segmentation.json").read_text())
     crop = json.loads((tmp_path / "crop" / "ctrl_room" / "segmentation.json").read_text())
     assert crop["map"]["origin"] == pytest.approx(full["map"]["origin"])
@@ -63,7 +65,13 @@ def test_cropped_run_maps_back_to_the_original_frame(tmp_path):
     a = np.asarray(Image.open(tmp_path / "full" / "ctrl_room" / "labels.png"))
     b = np.asarray(Image.open(tmp_path / "crop" / "ctrl_room" / "labels.png"))
     assert a.shape == b.shape
-    assert np.array_equal(a > 0, b > 0)
+    if furniture == "false":
+        assert np.array_equal(a > 0, b > 0)
+    else:
+        # The crop moves the working grid by an odd number of map cells, which
+        # moves region borders by a cell or two, and with them the outlines
+        # that furniture is claimed by: the labelled area agrees within 1 %.
+        assert np.count_nonzero((a > 0) != (b > 0)) <= 0.01 * np.count_nonzero(a > 0)
 
 
 def test_bad_map_is_one_line_exit_two_and_writes_nothing(tmp_path):

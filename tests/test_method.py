@@ -15,7 +15,7 @@ from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_bo
 
 EIGHT = np.ones((3, 3), dtype=bool)
 #: The defaults, labelling free cells only, for the properties the paper states over free space.
-FREE_ONLY = Params(label_clutter=False)
+FREE_ONLY = Params(label_clutter=False, label_furniture=False)
 
 
 @pytest.fixture(scope="module")

@@ -25,10 +25,14 @@ VARIANTS = [
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
     ("clutter not labelled", {"label_clutter": False}),
     ("clutter of any shape (no compactness test)", {"clutter_elongation": None}),
+    ("furniture against walls not labelled", {"label_furniture": False}),
+    ("furniture outlines: convex hull only, no rectangles", {"outline_rectangularity": 1.0}),
+    ("furniture outlines: doorway stubs kept", {"furniture_door_margin": 0.0}),
     ("breadth-first fill instead of widest-first", {"fill_order": "geodesic"}),
     ("no minimum region area", {"min_region_area": 0.0}),
     ("the seed method: all of the above off", {"fusion_ratio": None, "clutter_area": 0.0,
-                                               "fill_order": "geodesic", "min_region_area": 0.0}),
+                                               "fill_order": "geodesic", "min_region_area": 0.0,
+                                               "label_furniture": False}),
     ("configs/paper.yaml (the paper's parameters, safe cells only)", ROOT / "configs" / "paper.yaml"),
 ]
 

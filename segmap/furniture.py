@@ -1,0 +1,252 @@
+"""Furniture: obstacle cells inside a room's outline belong to that room.
+
+People count the desk against a wall, the cupboard in a corner, as part of
+the room they stand in; a map shows them as obstacles merged with the wall,
+so neither the regions nor the clutter rule (:mod:`segmap.clearance`, for
+free-standing pieces) reach them. This stage draws each room-like region's
+outline and gives it the obstacle cells inside:
+
+* the outline is the convex hull of the region, or its minimum-area bounding
+  rectangle when the region fills most of that rectangle (a desk in a corner
+  cuts the corner off a room: the hull cuts across the desk diagonally, the
+  rectangle keeps the corner);
+* regions that are far from convex (corridors with bends, rings, halls with
+  wings) get no outline, since theirs would cover walls and other rooms;
+* the cells of a region near its border with another region (the stub a room
+  pushes into its doorway) are left out before the outline is drawn, or the
+  hull would reach across the wall on both sides of every door;
+* a cell inside two outlines is left alone, and so are claimed parts thinner
+  than ``furniture_min_width``: those are the stair-step pixels of a slanted
+  wall that the outline grazes, not furniture;
+* a claimed piece is furniture only if it is no larger than
+  ``furniture_max_area`` and compact (``furniture_elongation``): a long thin
+  piece is a wall the outline runs along, a large one a block of the
+  building (a stairwell the corridor runs round).
+
+Only cells that no region labels and no path may use are given away, so the
+free-space partition, the graph and the paths do not change; ``labels.png``
+does. Tried on the shared benchmark half (furnished maps against the plain
+maps' ground truth): mean Bormann recall 92.4 -> 95.0 at precision 97.5 ->
+97.1, and on the plain maps precision 97.6 -> 97.4.
+"""
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
+
+from .clearance import remove_small_components
+from .kernels.labels import distance_to_false
+
+
+def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
+                    rectangularity, max_area, max_elongation):
+    """Labels with the claimable cells inside room-like regions' outlines added.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Region labels, 0 = none.
+    claimable : ndarray of bool, shape (H, W)
+        Cells that may be given to a region (obstacles no region labels).
+    resolution : float
+        Metres per cell.
+    door_margin : float
+        Region cells nearer than this (metres) to another region's cells are
+        left out of the outline.
+    min_width : float
+        Claimed parts narrower than about this (metres) are not labelled.
+    solidity : float
+        A region gets an outline only if it fills at least this share of its
+        convex hull.
+    rectangularity : float
+        A region filling at least this share of its minimum-area bounding
+        rectangle takes the rectangle as its outline.
+    max_area, max_elongation : float
+        A claimed piece (8-connected) is labelled only if it is at most
+        ``max_area`` m^2 and at most ``max_elongation`` times the area of its
+        largest inscribed disc: furniture, not a block of the building or a
+        wall the outline runs along.
+
+    Returns
+    -------
+    ndarray of int32, shape (H, W)
+        A new label image; ``labels`` is not modified.
+    """
+    labels = np.asarray(labels)
+    claimable = np.asarray(claimable, dtype=bool) & (labels == 0)
+    if not labels.size or int(labels.max()) == 0 or not claimable.any():
+        return labels.astype(np.int32, copy=True)
+    core = (labels > 0) & ~near_other_region(labels, door_margin / resolution)
+    claim = np.zeros(labels.shape, dtype=np.int32)
+    claims = np.zeros(labels.shape, dtype=np.uint8)
+    sizes = np.bincount(labels.ravel())
+    for region, box in enumerate(ndimage.find_objects(labels), start=1):
+        if box is None:
+            continue
+        outline = region_outline(core[box] & (labels[box] == region), sizes[region],
+                                 solidity, rectangularity)
+        if outline is None:
+            continue
+        planes, (r0, r1, c0, c1) = outline
+        r0, c0 = r0 + box[0].start, c0 + box[1].start
+        r1, c1 = r1 + box[0].start, c1 + box[1].start
+        planes = _shift_planes(planes, box[0].start, box[1].start)
+        r0, c0 = max(r0, 0), max(c0, 0)
+        r1, c1 = min(r1, labels.shape[0]), min(c1, labels.shape[1])
+        if r0 >= r1 or c0 >= c1:
+            continue
+        inside = cells_inside(planes, r0, r1, c0, c1) & claimable[r0:r1, c0:c1]
+        claim[r0:r1, c0:c1][inside] = region
+        claims[r0:r1, c0:c1] += inside
+    taken = (claims == 1) & (claim > 0)
+    taken &= opening(taken, 0.5 * min_width / resolution)
+    taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
+    out = labels.astype(np.int32, copy=True)
+    out[taken] = claim[taken]
+    return out
+
+
+def near_other_region(labels, margin):
+    """Cells within ``margin`` (cells) of a place where two regions touch (8-neighbours)."""
+    border = np.zeros(labels.shape, dtype=bool)
+    height, width = labels.shape
+    # Each pair of neighbours once: right, down, down-right, down-left.
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = labels[0:height - dr, max(-dc, 0):width - max(dc, 0)]
+        b = labels[dr:height, max(dc, 0):width - max(-dc, 0)]
+        touching = (a > 0) & (b > 0) & (a != b)
+        border[0:height - dr, max(-dc, 0):width - max(dc, 0)] |= touching
+        border[dr:height, max(dc, 0):width - max(-dc, 0)] |= touching
+    return within(border, margin)
+
+
+def within(targets, radius):
+    """Cells no farther than ``radius`` (cells) from a ``targets`` cell; the map's edge is none."""
+    result = np.zeros(targets.shape, dtype=bool)
+    box = _bounding_box(targets, int(np.ceil(radius)))
+    if box is None:
+        return result
+    pad = int(np.ceil(radius)) + 1
+    away = np.pad(~targets[box], pad, constant_values=True)
+    result[box] = distance_to_false(away)[pad:-pad, pad:-pad] <= radius
+    return result
+
+
+def _bounding_box(mask, margin):
+    """Slices of the rows and columns holding ``mask``'s cells, ``margin`` wider; None if empty."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return None
+    return (slice(max(rows[0] - margin, 0), rows[-1] + margin + 1),
+            slice(max(cols[0] - margin, 0), cols[-1] + margin + 1))
+
+
+def region_outline(mask, n_cells, solidity, rectangularity):
+    """The outline of one region as half-planes, or ``None`` if it is not room-like.
+
+    Parameters
+    ----------
+    mask : ndarray of bool
+        The region's cells the outline is drawn around (its box of the map).
+    n_cells : int
+        The region's whole size, for the solidity and rectangularity tests.
+
+    Returns
+    -------
+    (planes, bounds) or None
+        ``planes``: rows ``(a, b, c)``, a cell centre ``(r, c)`` being inside
+        when ``a r + b c + c <= 0`` for every row; ``bounds``: the rows and
+        columns ``(r0, r1, c0, c1)`` (half-open) the outline can cover, in
+        ``mask``'s frame.
+    """
+    corners = _pixel_corners(mask)
+    if corners is None:
+        return None
+    try:
+        hull = ConvexHull(corners)
+    except QhullError:  # a line of cells has no area to enclose
+        return None
+    if n_cells < solidity * hull.volume:  # volume of a 2-D hull is its area
+        return None
+    vertices = corners[hull.vertices]
+    planes = hull.equations
+    rectangle = _min_area_rectangle(vertices)
+    if rectangle is not None and n_cells >= rectangularity * rectangle[0]:
+        planes, vertices = rectangle[1], rectangle[2]
+    low = np.floor(vertices.min(axis=0)).astype(int)
+    high = np.ceil(vertices.max(axis=0)).astype(int) + 1
+    return planes, (low[0], high[0], low[1], high[1])
+
+
+def cells_inside(planes, r0, r1, c0, c1):
+    """Cells of rows r0..r1-1, columns c0..c1-1 whose centres satisfy every half-plane."""
+    rows = np.arange(r0, r1, dtype=float)
+    cols = np.arange(c0, c1, dtype=float)
+    a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
+    # Each half-plane bounds a row's columns from one side: b * col <= -(a * row + c).
+    limit = -(np.outer(rows, a) + c)  # rows x planes
+    tol = 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = limit / b
+    low = np.max(np.where(b < -tol, bound, -np.inf), axis=1, initial=-np.inf)
+    high = np.min(np.where(b > tol, bound, np.inf), axis=1, initial=np.inf)
+    flat_ok = np.all(np.where(np.abs(b) <= tol, limit >= -tol, True), axis=1)
+    inside = (cols[None, :] >= low[:, None] - tol) & (cols[None, :] <= high[:, None] + tol)
+    return inside & flat_ok[:, None]
+
+
+def opening(mask, radius):
+    """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask)."""
+    if radius <= 0 or not mask.any():
+        return mask
+    box = _bounding_box(mask, 1)
+    kept = np.zeros(mask.shape, dtype=bool)
+    kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
+    return kept
+
+
+def _pixel_corners(mask):
+    """Corners of the first and last cell of each row of ``mask``: the hull of the cells' squares."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    sub = mask[rows]
+    first = np.argmax(sub, axis=1)
+    last = sub.shape[1] - 1 - np.argmax(sub[:, ::-1], axis=1)
+    r = rows.astype(float)
+    return np.concatenate([
+        np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
+        np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
+
+
+def _min_area_rectangle(vertices):
+    """Smallest rectangle around a convex polygon, one side on one of its edges.
+
+    Returns ``(area, planes, corners)`` or ``None`` for a degenerate polygon.
+    """
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    keep = lengths > 1e-12
+    if not keep.any():
+        return None
+    along = edges[keep] / lengths[keep, None]  # unit vectors (dr, dc)
+    across = np.c_[-along[:, 1], along[:, 0]]
+    u = vertices @ along.T  # vertices x directions
+    v = vertices @ across.T
+    u0, u1, v0, v1 = u.min(axis=0), u.max(axis=0), v.min(axis=0), v.max(axis=0)
+    areas = (u1 - u0) * (v1 - v0)
+    best = int(np.argmin(areas))
+    d, n = along[best], across[best]
+    # a r + b c + c0 <= 0 for the four sides: d.p <= u1, -d.p <= -u0, n.p <= v1, -n.p <= -v0
+    planes = np.array([[d[0], d[1], -u1[best]], [-d[0], -d[1], u0[best]],
+                       [n[0], n[1], -v1[best]], [-n[0], -n[1], v0[best]]])
+    corners = np.array([u0[best] * d + v0[best] * n, u1[best] * d + v0[best] * n,
+                        u1[best] * d + v1[best] * n, u0[best] * d + v1[best] * n])
+    return float(areas[best]), planes, corners
+
+
+def _shift_planes(planes, row, col):
+    """Half-planes of a box's frame moved to the map's: (r, c) -> (r + row, c + col)."""
+    shifted = planes.copy()
+    shifted[:, 2] = planes[:, 2] - planes[:, 0] * row - planes[:, 1] * col
+    return shifted
