@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .grid import UNKNOWN
+from .grid import FREE, UNKNOWN
 
 
 @contextmanager
@@ -106,9 +106,15 @@ def labels_png(labels):
 
 
 def regions_rgb(labels, cells):
-    """Colour image: each region its colour, obstacles black, unknown grey, unlabelled free white."""
+    """Colour image: each region its colour, obstacles black, unknown grey, unlabelled free white.
+
+    Obstacle and unknown cells given to a region (clutter, furniture) take a
+    darker shade of its colour, so they stay visible as obstacles.
+    """
     n = int(labels.max()) if labels.size else 0
     rgb = region_colours(n)[labels]
+    given = ((labels > 0) & (cells != FREE))[..., None]
+    rgb = np.where(given, rgb // 2, rgb)
     return np.where((labels == 0)[..., None], map_greys(cells)[..., None], rgb)
 
 

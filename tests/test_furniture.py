@@ -152,3 +152,15 @@ def test_furnished_benchmark_map_gains_recall_at_kept_precision():
     # Measured: recall 0.921 -> 0.971, precision 0.994 both ways.
     assert scores["with"]["bormann_recall"] >= scores["without"]["bormann_recall"] + 0.03
     assert scores["with"]["bormann_precision"] >= scores["without"]["bormann_precision"] - 0.005
+
+
+def test_regions_png_shows_furniture_as_a_darker_shade_of_its_room(furnished):
+    from segmap.writers import region_colours, regions_rgb
+
+    grid, result, _ = furnished
+    rgb = regions_rgb(result.labels, grid.cells)
+    room = result.labels[60, 60]
+    colour = region_colours(result.n_regions)[room]
+    assert np.array_equal(rgb[60, 60], colour)
+    assert np.array_equal(rgb[14, 110], colour // 2)        # on the desk
+    assert np.array_equal(rgb[2, 2], [0, 0, 0])             # the wall stays black
