@@ -35,7 +35,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from .clearance import remove_small_components
-from .kernels.labels import distance_to_false
+from .kernels.labels import border_cells, distance_to_false
 
 
 def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
@@ -108,15 +108,10 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
 
 def near_other_region(labels, margin):
     """Cells within ``margin`` (cells) of a place where two regions touch (8-neighbours)."""
+    # border_cells takes -1 for "no label".
+    cells, _ = border_cells(np.ascontiguousarray(labels, dtype=np.int32) - 1)
     border = np.zeros(labels.shape, dtype=bool)
-    height, width = labels.shape
-    # Each pair of neighbours once: right, down, down-right, down-left.
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = labels[0:height - dr, max(-dc, 0):width - max(dc, 0)]
-        b = labels[dr:height, max(dc, 0):width - max(-dc, 0)]
-        touching = (a > 0) & (b > 0) & (a != b)
-        border[0:height - dr, max(-dc, 0):width - max(dc, 0)] |= touching
-        border[dr:height, max(dc, 0):width - max(-dc, 0)] |= touching
+    border.ravel()[cells] = True
     return within(border, margin)
 
 
