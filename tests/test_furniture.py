@@ -103,8 +103,11 @@ def test_a_bent_region_gets_no_outline():
     mask[:, :20] = True                               # an L: 36 % of its hull
     assert region_outline(mask, int(mask.sum()), solidity=0.75, rectangularity=0.9) is None
     square = np.ones((40, 40), dtype=bool)
-    planes, bounds = region_outline(square, 1600, solidity=0.75, rectangularity=0.9)
-    assert bounds == (0, 40, 0, 40) or np.all(cells_inside(planes, 0, 40, 0, 40))
+    planes, (r0, r1, c0, c1) = region_outline(square, 1600, solidity=0.75, rectangularity=0.9)
+    # The outline of a square is the square: its 1600 cells and no others.
+    assert r0 <= 0 and c0 <= 0 and r1 >= 40 and c1 >= 40
+    assert cells_inside(planes, r0, r1, c0, c1).sum() == 1600
+    assert np.all(cells_inside(planes, 0, 40, 0, 40))
 
 
 @pytest.mark.parametrize("angle", [0.0, 0.3, 1.1])
