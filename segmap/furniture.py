@@ -32,9 +32,9 @@ precision 97.5 -> 97.2, and on the plain maps precision 97.6 -> 97.4.
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import ConvexHull, QhullError
 
 from .clearance import remove_small_components
+from .geometry import cell_corners, convex_hull
 from .kernels.labels import border_cells, distance_to_false
 
 
@@ -154,12 +154,9 @@ def region_outline(mask, n_cells, solidity, rectangularity):
         columns ``(r0, r1, c0, c1)`` (half-open) the outline can cover, in
         ``mask``'s frame.
     """
-    corners = _pixel_corners(mask)
-    if corners is None:
-        return None
-    try:
-        hull = ConvexHull(corners)
-    except QhullError:  # a line of cells has no area to enclose
+    corners = cell_corners(mask)
+    hull = convex_hull(corners)
+    if hull is None:
         return None
     if n_cells < solidity * hull.volume:  # volume of a 2-D hull is its area
         return None
@@ -198,20 +195,6 @@ def opening(mask, radius):
     kept = np.zeros(mask.shape, dtype=bool)
     kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
     return kept
-
-
-def _pixel_corners(mask):
-    """Corners of the first and last cell of each row of ``mask``: the hull of the cells' squares."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    if rows.size == 0:
-        return None
-    sub = mask[rows]
-    first = np.argmax(sub, axis=1)
-    last = sub.shape[1] - 1 - np.argmax(sub[:, ::-1], axis=1)
-    r = rows.astype(float)
-    return np.concatenate([
-        np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
-        np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
 
 
 def _min_area_rectangle(vertices):
