@@ -23,3 +23,6 @@ furniture_elongation: 8.0
 fill_order: clearance
 fusion_ratio: 0.8
 fusion_reach: 1.5
+convex_fusion_below: 0.87
+convexity_loss: 0.05
+compact_elongation: 2.0

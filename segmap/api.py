@@ -9,7 +9,7 @@ from .clearance import WorkingGrid, build_working_grid
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
 from .furniture import label_furniture
-from .fusion import fuse_by_saddle, near_border_widths
+from .fusion import ConvexityTest, fuse_by_saddle, near_border_widths
 from .meanshift import MeanShift, run_mean_shift
 from .params import Params
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
@@ -131,7 +131,13 @@ def segment(grid, params=None):
     if params.fusion_ratio is not None and n_basins > 1:
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
-        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio)
+        convexity = None
+        if params.convex_fusion_below is not None:
+            convexity = ConvexityTest(basin_labels, distance, n_basins,
+                                      below=params.convex_fusion_below,
+                                      max_loss=params.convexity_loss,
+                                      compact_elongation=params.compact_elongation)
+        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
     cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)

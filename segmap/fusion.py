@@ -19,16 +19,121 @@ persistence) either fuses a narrow corridor into every room it opens onto
 (lower peak) or never fuses the pieces of a corridor with a wide bay (higher
 peak). Tried on the shared benchmark half: mean Bormann recall 91 -> 97.5 at
 unchanged precision.
+
+A wide opening (a room open to a hall over 3-4 m) scores as high as a cut
+across a corridor, because the space cannot widen much within a few metres of
+so wide a border. The paper's own suggestion separates them: parts of one
+area fuse into a region that stays convex. So a border scoring below
+``convex_below`` is fused only if the fused region's solidity (its cells over
+its convex hull's area) is at most ``max_loss`` below that of the less convex
+part. Corridors bend and must still fuse round their corners, so the test
+applies only when one of the two parts is room-like (compact: not much longer
+than it is wide). Measured on the shared benchmark half (plain maps): MAORIS
+MCC mean 0.861 -> 0.880, median 0.942 -> 0.961, Bormann recall 97.5 -> 97.4,
+precision 97.4 -> 97.6.
 """
 
 import heapq
 
 import numpy as np
+from scipy import ndimage
 
+from .geometry import cell_corners, convex_hull
 from .kernels.labels import border_cells, near_border_peaks
 
 
-def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio):
+class ConvexityTest:
+    """Whether two regions may fuse across a doubtful border: the fused region must stay convex.
+
+    Tracks which basins each region (named by its root basin) is made of, and
+    measures a region's size, widest point and convex hull only when a
+    doubtful border asks for them, so maps with few such borders pay little.
+
+    Parameters
+    ----------
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each cell, -1 for none.
+    distance : ndarray of float64, shape (H, W)
+        Distance to the nearest obstacle, cells.
+    n_basins : int
+    below : float
+        Borders scoring at least this fuse without the test.
+    max_loss : float
+        Largest drop of solidity allowed against the less convex part.
+    compact_elongation : float
+        A region is room-like when its area is below this many times the
+        square of its widest point's diameter (a square room is 1).
+    """
+
+    def __init__(self, basin_labels, distance, n_basins, *, below, max_loss, compact_elongation):
+        self.below = below
+        self.max_loss = max_loss
+        self.compact_elongation = compact_elongation
+        self._labels = np.ascontiguousarray(basin_labels)
+        self._distance = distance
+        self._boxes = ndimage.find_objects(self._labels + 1, max_label=n_basins)
+        self._members = {}
+        self._shape = {}  # region -> (cells, widest distance, hull corners or None)
+
+    def allows(self, a, b, score):
+        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?"""
+        if score >= self.below:
+            return True
+        shape_a, shape_b = self._measure(a), self._measure(b)
+        if not (self._compact(shape_a) or self._compact(shape_b)):
+            return True
+        fused = _solidity(_stack(shape_a[2], shape_b[2]), shape_a[0] + shape_b[0])
+        return fused >= min(_solidity(shape_a[2], shape_a[0]),
+                            _solidity(shape_b[2], shape_b[0])) - self.max_loss
+
+    def fused(self, keep, gone):
+        """Record that region ``gone`` joined ``keep``."""
+        kept, joined = self._members.pop(keep, [keep]), self._members.pop(gone, [gone])
+        if len(kept) < len(joined):
+            kept, joined = joined, kept
+        kept.extend(joined)
+        self._members[keep] = kept
+        old_keep, old_gone = self._shape.pop(keep, None), self._shape.pop(gone, None)
+        if old_keep is not None and old_gone is not None:
+            self._shape[keep] = (old_keep[0] + old_gone[0], max(old_keep[1], old_gone[1]),
+                                 _hull_vertices(_stack(old_keep[2], old_gone[2])))
+
+    def _compact(self, shape):
+        cells, widest, _ = shape
+        return cells < self.compact_elongation * max(2.0 * widest, 1.0) ** 2
+
+    def _measure(self, region):
+        if region not in self._shape:
+            cells, widest, corners = 0, 0.0, []
+            for basin in self._members.get(region, [region]):
+                box = self._boxes[basin] if basin < len(self._boxes) else None
+                if box is None:
+                    continue
+                mask = self._labels[box] == basin
+                cells += int(mask.sum())
+                widest = max(widest, float(self._distance[box][mask].max()))
+                corners.append(cell_corners(mask, (box[0].start, box[1].start)))
+            self._shape[region] = (cells, widest,
+                                   _hull_vertices(np.concatenate(corners)) if corners else None)
+        return self._shape[region]
+
+
+def _hull_vertices(points):
+    hull = convex_hull(points)
+    return points if hull is None else points[hull.vertices]
+
+
+def _solidity(corners, cells):
+    hull = convex_hull(corners)
+    return 1.0 if hull is None or hull.volume <= 0 else cells / hull.volume
+
+
+def _stack(a, b):
+    parts = [p for p in (a, b) if p is not None]
+    return np.concatenate(parts) if parts else None
+
+
+def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None):
     """Fuse regions of ``partition`` (in place) while saddle / wider side >= ``ratio``.
 
     Parameters
@@ -40,6 +145,9 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio):
         How wide each side of each border gets (:func:`near_border_widths`).
     ratio : float
         Fusion threshold in (0, 1]; higher fuses less.
+    convexity : ConvexityTest, optional
+        Refuses fusions across doubtful borders that would bend a room-like
+        region; a refused pair is tried again once either side has grown.
 
     Returns
     -------
@@ -68,8 +176,12 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio):
             continue
         if -negative < ratio:
             break
+        if convexity is not None and not convexity.allows(a, b, -negative):
+            continue
         keep = partition.union(a, b)
         gone = b if keep == a else a
+        if convexity is not None:
+            convexity.fused(keep, gone)
         version.pop(gone)
         version[keep] += 1
         del edges[keep][gone]

@@ -84,6 +84,20 @@ class Params:
     fusion_reach : float
         How far behind a border (metres) the fusion looks for the space
         widening, which is what tells a doorway from a cut across a corridor.
+    convex_fusion_below : float or None
+        Borders whose fusion score (as for ``fusion_ratio``) is below this are
+        fused only if the fused region stays about as convex as its parts,
+        when one of them is room-like: a room open to a hall over a wide
+        opening scores as high as a cut across a corridor, but joining it
+        bends the region. ``None`` skips the test.
+    convexity_loss : float
+        How much solidity (a region's area over its convex hull's, 0..1) such
+        a fusion may lose against the less convex of the two parts.
+    compact_elongation : float
+        A region is room-like for that test when its area is less than this
+        many times the square of its widest point's diameter (twice its
+        largest distance to an obstacle): a square room is about 1, a 2 x 1
+        room 2, a corridor piece 5 m long and 1.5 m wide 3.3.
     label_clutter : bool
         Label clutter cells with the region around them, so a table belongs
         to its room as people count it (``labels.png`` then has labels on
@@ -132,6 +146,9 @@ class Params:
     fill_order: str = "clearance"
     fusion_ratio: float | None = 0.8
     fusion_reach: float = 1.5
+    convex_fusion_below: float | None = 0.87
+    convexity_loss: float = 0.05
+    compact_elongation: float = 2.0
     label_clutter: bool = True
     label_furniture: bool = True
     outline_solidity: float = 0.75
@@ -169,6 +186,12 @@ class Params:
         if self.clutter_elongation is not None:
             _check_positive(self, "clutter_elongation")
         _check_positive(self, "fusion_reach")
+        if self.convex_fusion_below is not None:
+            _check_positive(self, "convex_fusion_below")
+        _check_number(self, "convexity_loss")
+        if self.convexity_loss < 0:
+            raise SegmapError(f"convexity_loss must be >= 0, got {self.convexity_loss}")
+        _check_positive(self, "compact_elongation")
         for name in ("outline_solidity", "outline_rectangularity"):
             _check_positive(self, name)
             if getattr(self, name) > 1:
@@ -205,7 +228,7 @@ def _check_positive(params, name):
 _FIELD_NAMES = tuple(f.name for f in fields(Params))
 _FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
                  "min_region_area", "clutter_area", "clutter_elongation", "fusion_ratio",
-                 "fusion_reach"}
+                 "fusion_reach", "convex_fusion_below", "convexity_loss", "compact_elongation"}
 
 
 def _coerce(name, value):

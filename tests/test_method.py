@@ -160,6 +160,8 @@ def test_density_kernel_matches_a_direct_sum():
     ({"unknown": "maybe"}, "unknown"), ({"max_iterations": 0}, "max_iterations"),
     ({"sigma": float("nan")}, "sigma"), ({"fill": "yes"}, "fill"),
     ({"min_region_area": -2.0}, "min_region_area"), ({"nonsense": 1}, "unknown parameter"),
+    ({"convex_fusion_below": 0}, "convex_fusion_below"), ({"convexity_loss": -0.1}, "convexity_loss"),
+    ({"compact_elongation": 0}, "compact_elongation"),
 ])
 def test_invalid_parameters_are_clean_errors(changes, message):
     with pytest.raises(SegmapError, match=message):

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 VARIANTS = [
     ("segmap defaults (configs/default.yaml)", {}),
     ("without fusion", {"fusion_ratio": None}),
+    ("fusion without the convexity test", {"convex_fusion_below": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
     ("clutter not labelled", {"label_clutter": False}),
     ("clutter of any shape (no compactness test)", {"clutter_elongation": None}),

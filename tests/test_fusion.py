@@ -1,0 +1,143 @@
+"""Region fusion (segmap.fusion): what fuses across a border and what does not."""
+
+import numpy as np
+import pytest
+
+from segmap import evaluation as ev
+from segmap.api import segment
+from segmap.fusion import ConvexityTest, fuse_by_saddle
+from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.io import load_map
+from segmap.kernels.labels import distance_to_false
+from segmap.params import Params
+from segmap.regions import Partition
+
+from conftest import shared_path
+from synthetic import box, walls_around
+
+NO_CONVEXITY = Params(convex_fusion_below=None)
+DOUBTFUL, SURE = 0.82, 0.9  # fusion scores below and above the default convex_fusion_below
+
+
+def _grid(cells):
+    return OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
+
+
+def hall_and_room(gap=76):
+    """A 10 x 8.5 m hall with a 6 x 4.5 m room beside it, open through a ``gap``-cell opening."""
+    cells = np.full((170, 340), FREE, dtype=np.uint8)
+    walls_around(cells, 5)
+    box(cells, 0, 205, 170, 209)
+    box(cells, 0, 205, 40, 340)
+    box(cells, 130, 205, 170, 340)
+    cells[45:45 + gap, 205:209] = FREE
+    return _grid(cells)
+
+
+def square_ring(width):
+    """A ring corridor round a 12 x 12 m block, ``width`` cells wide."""
+    cells = np.full((260, 260), OCCUPIED, dtype=np.uint8)
+    cells[10:250, 10:250] = FREE
+    cells[10 + width:250 - width, 10 + width:250 - width] = OCCUPIED
+    return _grid(cells)
+
+
+def test_a_room_behind_a_wide_opening_stays_apart_from_the_hall():
+    grid = hall_and_room()
+    hall, room = (85, 100), (85, 270)
+    with_test = segment(grid, Params())
+    without = segment(grid, NO_CONVEXITY)
+    assert with_test.labels[hall] != with_test.labels[room]
+    assert without.labels[hall] == without.labels[room]  # the saddle test alone fuses them
+
+
+@pytest.mark.parametrize("width", [24, 30, 40])
+def test_corridors_still_fuse_round_their_corners(width):
+    ring = square_ring(width)
+    assert segment(ring, Params()).n_regions == 1
+    corner = ring.cells.copy()
+    corner[130:, :] = OCCUPIED  # keep only the top leg and the two side legs' upper halves
+    assert segment(_grid(corner), Params()).n_regions == 1
+
+
+def _test_on(labels, **changes):
+    distance = distance_to_false(labels >= 0)
+    kwargs = {"below": 0.87, "max_loss": 0.05, "compact_elongation": 2.0, **changes}
+    return ConvexityTest(labels, distance, int(labels.max()) + 1, **kwargs)
+
+
+def test_two_halves_of_a_room_fuse_but_a_room_beside_a_hall_does_not():
+    halves = np.full((60, 120), -1, dtype=np.int32)
+    halves[:, :60], halves[:, 60:] = 0, 1
+    assert _test_on(halves).allows(0, 1, DOUBTFUL)
+
+    beside = np.full((120, 160), -1, dtype=np.int32)
+    beside[:, :80] = 0            # the hall, 120 x 80 cells
+    beside[40:80, 80:130] = 1     # a room at the middle of its side
+    convexity = _test_on(beside)
+    assert not convexity.allows(0, 1, DOUBTFUL)
+    assert convexity.allows(0, 1, SURE)  # a clear saddle fuses whatever the shape
+
+
+def test_elongated_parts_fuse_into_a_bend():
+    bend = np.full((100, 100), -1, dtype=np.int32)
+    bend[:10, :] = 0              # two corridor legs, 10 cells wide, 100 long
+    bend[10:, :10] = 1
+    assert _test_on(bend).allows(0, 1, DOUBTFUL)
+    # with a limit that makes the legs room-like, the bend is refused
+    assert not _test_on(bend, compact_elongation=20.0).allows(0, 1, DOUBTFUL)
+
+
+def test_a_fused_region_is_judged_whole():
+    split = np.full((120, 160), -1, dtype=np.int32)
+    split[:60, :80], split[60:, :80] = 0, 2    # the hall in two basins
+    split[40:80, 80:130] = 1                   # the room beside it
+    whole = np.where(split == 2, 0, split)
+    answers = []
+    for loss in (0.0, 0.05, 0.1, 0.15, 0.2, 0.3):
+        pieces = _test_on(split, max_loss=loss)
+        assert pieces.allows(0, 2, DOUBTFUL)  # two halves of a rectangle
+        pieces.fused(0, 2)
+        answer = pieces.allows(0, 1, DOUBTFUL)
+        assert answer == _test_on(whole, max_loss=loss).allows(0, 1, DOUBTFUL)
+        answers.append(answer)
+    assert answers[0] is False and answers[-1] is True  # the losses span the decision
+
+
+def test_fuse_by_saddle_skips_a_refused_pair():
+    labels = np.full((120, 160), -1, dtype=np.int32)
+    labels[:, :80] = 0
+    labels[40:80, 80:130] = 1
+    pairs = np.array([[0, 1]])
+    saddles, widths = np.array([DOUBTFUL]), np.array([[1.0, 1.0]])
+    refused = Partition(2)
+    assert fuse_by_saddle(refused, pairs, saddles, widths, 0.8, _test_on(labels)) == 0
+    assert refused.find(1) != refused.find(0)
+    plain = Partition(2)
+    assert fuse_by_saddle(plain, pairs, saddles, widths, 0.8) == 1
+    assert plain.find(1) == plain.find(0)
+
+
+def _benchmark(stem):
+    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", f"{stem}.png"),
+                    resolution=0.05, free_above=250)
+    truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth", f"{stem}.png"))
+    return grid, truth
+
+
+def test_office_a_room_open_to_the_curved_hall_is_its_own_region():
+    grid, truth = _benchmark("office_a")
+    scores = {}
+    for name, params in (("with", Params()), ("without", NO_CONVEXITY)):
+        labels = ev.segmentation_from_labels(segment(grid, params).labels_in_image_frame())
+        scores[name] = ev.evaluate_pair(labels, truth)
+    # measured: MCC 0.957 -> 0.999, precision 0.988 -> 0.997
+    assert scores["without"]["maoris_mcc"] < 0.97
+    assert scores["with"]["maoris_mcc"] > 0.99
+    assert scores["with"]["bormann_precision"] > scores["without"]["bormann_precision"] + 0.005
+
+
+def test_the_corridor_ring_of_nlb_is_not_cut_by_the_test():
+    grid, _ = _benchmark("NLB")
+    with_test, without = segment(grid, Params()), segment(grid, NO_CONVEXITY)
+    assert np.mean(with_test.labels != without.labels) < 0.01
