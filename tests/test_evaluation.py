@@ -546,3 +546,15 @@ def test_run_eval_report_on_reference_outputs(run_eval, tmp_path):
     assert float(rows[2]["seconds"]) == 1.5 and rows[6]["seconds"] == ""
     with Image.open(tmp_path / "plain" / "Freiburg52_scan.png") as image:
         assert image.size == (3 * 643 + 8, 354)
+
+
+@needs_shared
+def test_the_ground_truth_scored_as_a_segmentation_is_perfect_except_for_maoris_erosion(run_eval):
+    gt_dir = BENCHMARK / "ground_truth"
+    rows = run_eval.score_ground_truth(["Freiburg101_scan", "office_c"], gt_dir)
+    for scores in rows.values():
+        assert scores["bormann_recall"] == scores["bormann_precision"] == scores["f1"] == 1.0
+    assert rows["office_c"]["maoris_mcc"] == pytest.approx(1.0)
+    # MAORIS erodes the ground truth by one pixel: five bits of two rooms become zones of their
+    # own, which the rooms touch unmatched (measured 0.679)
+    assert rows["Freiburg101_scan"]["maoris_mcc"] < 0.7

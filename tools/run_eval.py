@@ -38,6 +38,7 @@ from segmap.writers import write_bytes, write_text  # noqa: E402
 
 BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 CONFIG = ROOT / "configs" / "default.yaml"
+TRUTH = "ground_truth"  # the rooms of the ground truth, scored as if they were a segmentation
 OUT = ROOT / "out" / "eval"
 SEGMENT_OPTIONS = ("--resolution", "0.05", "--free-above", "250")
 
@@ -46,6 +47,7 @@ METHODS = (
     ("ours_plain", "ours, plain maps", "maps"),
     ("ours_furnished", "ours, furnished maps", "maps_furnished"),
     ("ipa_voronoi", "ipa Voronoi (reference output, plain maps)", None),
+    (TRUTH, "the ground truth's own rooms, scored as a segmentation", None),
 )
 REPORT_COLUMNS = (  # key, header, format
     ("bormann_recall", "R", "{:.3f}"),
@@ -106,6 +108,22 @@ def score_reference(ref_dir, stems, gt_dir):
     for stem in stems:
         scores = ev.evaluate_files(ref_dir / f"{stem}.png", gt_dir / f"{stem}.png")
         rows[stem] = {**scores, "regions": scores["segments"], "seconds": None}
+    return rows
+
+
+def score_ground_truth(stems, gt_dir):
+    """Scores of the ground truth's own rooms as a segmentation: what a perfect result would get.
+
+    Bormann R and P are then 1, but MAORIS's MCC is not: its erosion of the
+    ground truth cuts narrow parts of a room off as zones of their own, which
+    the room then touches without being matched to them.
+    """
+    rows = {}
+    for stem in stems:
+        truth = ev.read_ground_truth(gt_dir / f"{stem}.png")
+        rooms = ev.ground_truth_rooms(truth)
+        scores = ev.evaluate_pair(ev.segmentation_from_labels(rooms), truth)
+        rows[stem] = {**scores, "regions": int(rooms.max()), "seconds": None}
     return rows
 
 
@@ -173,7 +191,9 @@ def results_markdown(results, names, stems, config, pictures):
         "",
         f"Ours: `segmap segment -c {config} {' '.join(SEGMENT_OPTIONS)}` on `maps/` and "
         "`maps_furnished/`, both scored against `ground_truth/` (the plain maps' ground truth). "
-        "Reference: ipa's Voronoi segmentation of the plain maps (`reference_outputs/ipa_voronoi`).",
+        "Reference: ipa's Voronoi segmentation of the plain maps (`reference_outputs/ipa_voronoi`). "
+        "The last row scores the ground truth's own rooms as a segmentation: the best any method "
+        "can get, which for MAORIS's MCC is below 1 on maps whose rooms have narrow parts.",
         "",
         "- **R**, **P**: Bormann recall and precision as ipa's evaluation computes them "
         "(mean of per-room / per-segment best-overlap ratios; its \"micro\" forms).",
@@ -261,6 +281,9 @@ def main(argv=None):
             config = args.config
         results, pictures = {}, []
         for method, _, map_folder in METHODS:
+            if method == TRUTH:
+                results[method] = score_ground_truth(stems, gt_dir)
+                continue
             if map_folder is None:
                 results[method] = score_reference(BENCHMARK / "reference_outputs" / method, stems, gt_dir)
                 continue
