@@ -27,7 +27,7 @@ Only cells that no region labels and no path may use are given away, so the
 free-space partition, the graph and the paths do not change; ``labels.png``
 does. Measured by ``make eval`` on the shared benchmark half (furnished maps
 against the plain maps' ground truth): mean Bormann recall 92.4 -> 95.1 at
-precision 97.5 -> 97.2, and on the plain maps precision 97.6 -> 97.4.
+precision 97.7 -> 97.5, and on the plain maps precision 97.8 -> 97.6.
 """
 
 import numpy as np
