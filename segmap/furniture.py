@@ -34,8 +34,8 @@ import numpy as np
 from scipy import ndimage
 
 from .clearance import remove_small_components
-from .geometry import cell_corners, convex_hull
-from .kernels.labels import border_cells, distance_to_false
+from .geometry import cell_corners, convex_hull, opening, within
+from .kernels.labels import border_cells
 
 
 def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
@@ -115,27 +115,6 @@ def near_other_region(labels, margin):
     return within(border, margin)
 
 
-def within(targets, radius):
-    """Cells no farther than ``radius`` (cells) from a ``targets`` cell; the map's edge is none."""
-    result = np.zeros(targets.shape, dtype=bool)
-    box = _bounding_box(targets, int(np.ceil(radius)))
-    if box is None:
-        return result
-    pad = int(np.ceil(radius)) + 1
-    away = np.pad(~targets[box], pad, constant_values=True)
-    result[box] = distance_to_false(away)[pad:-pad, pad:-pad] <= radius
-    return result
-
-
-def _bounding_box(mask, margin):
-    """Slices of the rows and columns holding ``mask``'s cells, ``margin`` wider; None if empty."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if rows.size == 0:
-        return None
-    return (slice(max(rows[0] - margin, 0), rows[-1] + margin + 1),
-            slice(max(cols[0] - margin, 0), cols[-1] + margin + 1))
-
-
 def region_outline(mask, n_cells, solidity, rectangularity):
     """The outline of one region as half-planes, or ``None`` if it is not room-like.
 
@@ -185,16 +164,6 @@ def cells_inside(planes, r0, r1, c0, c1):
     flat_ok = np.all(np.where(np.abs(b) <= tol, limit >= -tol, True), axis=1)
     inside = (cols[None, :] >= low[:, None] - tol) & (cols[None, :] <= high[:, None] + tol)
     return inside & flat_ok[:, None]
-
-
-def opening(mask, radius):
-    """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask)."""
-    if radius <= 0 or not mask.any():
-        return mask
-    box = _bounding_box(mask, 1)
-    kept = np.zeros(mask.shape, dtype=bool)
-    kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
-    return kept
 
 
 def _min_area_rectangle(vertices):

@@ -1,4 +1,4 @@
-"""Convex hulls of sets of cells, the shape measure that fusion and furniture share.
+"""Shapes of sets of cells: convex hulls and discs, which fusion, stems and furniture share.
 
 A cell is the unit square around its centre ``(row, col)``, so the hull of a
 set of cells encloses every cell whole and a single cell has area 1.
@@ -6,6 +6,8 @@ set of cells encloses every cell whole and a single cell has area 1.
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+
+from .kernels.labels import distance_to_false
 
 
 def cell_corners(mask, offset=(0, 0)):
@@ -51,3 +53,34 @@ def convex_hull(points):
         return ConvexHull(points)
     except QhullError:  # collinear points: a line of cells has no area to enclose
         return None
+
+
+def opening(mask, radius):
+    """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask)."""
+    if radius <= 0 or not mask.any():
+        return mask
+    box = _bounding_box(mask, 1)
+    kept = np.zeros(mask.shape, dtype=bool)
+    kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
+    return kept
+
+
+def within(targets, radius):
+    """Cells no farther than ``radius`` (cells) from a ``targets`` cell; the map's edge is none."""
+    result = np.zeros(targets.shape, dtype=bool)
+    box = _bounding_box(targets, int(np.ceil(radius)))
+    if box is None:
+        return result
+    pad = int(np.ceil(radius)) + 1
+    away = np.pad(~targets[box], pad, constant_values=True)
+    result[box] = distance_to_false(away)[pad:-pad, pad:-pad] <= radius
+    return result
+
+
+def _bounding_box(mask, margin):
+    """Slices of the rows and columns holding ``mask``'s cells, ``margin`` wider; None if empty."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return None
+    return (slice(max(rows[0] - margin, 0), rows[-1] + margin + 1),
+            slice(max(cols[0] - margin, 0), cols[-1] + margin + 1))
