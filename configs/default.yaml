@@ -26,3 +26,6 @@ fusion_reach: 1.5
 convex_fusion_below: 0.87
 convexity_loss: 0.05
 compact_elongation: 2.0
+stem_ratio: 0.35
+stem_min_area: 3.0
+stem_elongation: 3.0

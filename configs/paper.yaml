@@ -3,7 +3,7 @@
 # resolution of 0.05 m, the cell size of the room-segmentation benchmark and the
 # commonest ROS map resolution, so sigma = 15 x 0.05 = 0.75 m and b = 5 x 0.05 = 0.25 m.
 # On a map of another resolution the metres are kept, not the cells.
-# Labelling is the paper's: safe cells only, no fill, nothing fused, merged or left out as clutter.
+# Labelling is the paper's: safe cells only, no fill, nothing fused, merged, split off or left out as clutter.
 sigma: 0.75
 safe_threshold: 0.9
 bandwidth: 0.25
@@ -18,3 +18,4 @@ clutter_area: 0.0
 label_clutter: false
 label_furniture: false
 fusion_ratio: null
+stem_ratio: null

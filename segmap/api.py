@@ -10,8 +10,9 @@ from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
 from .furniture import label_furniture
 from .fusion import ConvexityTest, fuse_by_saddle, near_border_widths
-from .meanshift import MeanShift, run_mean_shift
+from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
+from .stems import narrow_stems
 from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
                       merge_small_regions, recount_cells)
 
@@ -80,6 +81,47 @@ def passable_cells(grid, params):
     return grid.cells == FREE
 
 
+def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lambda name: None):
+    """Basins at the map's resolution, filled and grouped into regions (fusion, small merges).
+
+    ``lap(name)`` is called after the fill and after the grouping, for the timings.
+
+    Returns
+    -------
+    basin_labels : ndarray of int32, shape grid.shape
+    partition : Partition
+    """
+    basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
+    if params.fill:
+        fill_free_space(basin_labels, labelled, distance if params.fill_order == "clearance" else None)
+    lap("fill")
+    n_basins = mean_shift.n_basins
+    partition = Partition(n_basins)
+    pairs, counts, saddles = label_adjacency(basin_labels, distance)
+    if params.fusion_ratio is not None and n_basins > 1:
+        widths = near_border_widths(basin_labels, distance, pairs,
+                                    params.fusion_reach / grid.resolution)
+        convexity = None
+        if params.convex_fusion_below is not None:
+            convexity = ConvexityTest(basin_labels, distance, n_basins,
+                                      below=params.convex_fusion_below,
+                                      max_loss=params.convexity_loss,
+                                      compact_elongation=params.compact_elongation)
+        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
+    cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
+    merge_small_regions(partition, cell_counts, pairs, counts,
+                        params.min_region_area / grid.resolution ** 2)
+    lap("merge")
+    return basin_labels, partition
+
+
+def _coarse_regions(mean_shift, partition, shape):
+    """Region (root basin) of each working cell, -1 for none or a dropped region."""
+    roots = partition.roots()
+    root = np.where(partition.dropped[roots], -1, roots)
+    return np.append(root, -1)[mean_shift.basin_of_cell].reshape(shape)
+
+
 def segment(grid, params=None):
     """Segment an occupancy grid into regions by clearance mean-shift.
 
@@ -100,7 +142,7 @@ def segment(grid, params=None):
     def lap(name):
         nonlocal clock
         now = time.perf_counter()
-        timings[name] = now - clock
+        timings[name] = timings.get(name, 0.0) + now - clock
         clock = now
 
     working = build_working_grid(grid, params)
@@ -120,28 +162,22 @@ def segment(grid, params=None):
     # With label_clutter the fill also crosses clutter (furniture, unobserved specks): its cells
     # are then labelled with their room.
     labelled = open_space | passable if params.label_clutter else passable
-    basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
-    if params.fill:
-        fill_free_space(basin_labels, labelled, distance if params.fill_order == "clearance" else None)
     lap("fill")
+    basin_labels, partition = group_basins(grid, params, working, mean_shift, labelled, distance, lap)
 
-    n_basins = mean_shift.n_basins
-    partition = Partition(n_basins)
-    pairs, counts, saddles = label_adjacency(basin_labels, distance)
-    if params.fusion_ratio is not None and n_basins > 1:
-        widths = near_border_widths(basin_labels, distance, pairs,
-                                    params.fusion_reach / grid.resolution)
-        convexity = None
-        if params.convex_fusion_below is not None:
-            convexity = ConvexityTest(basin_labels, distance, n_basins,
-                                      below=params.convex_fusion_below,
-                                      max_loss=params.convexity_loss,
-                                      compact_elongation=params.compact_elongation)
-        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
-    cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
-    merge_small_regions(partition, cell_counts, pairs, counts,
-                        params.min_region_area / grid.resolution ** 2)
-    lap("merge")
+    if params.stem_ratio is not None and mean_shift.n_basins > 1:
+        stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
+                             distance_to_false(np.ascontiguousarray(~working.obstacle)),
+                             ratio=params.stem_ratio,
+                             min_cells=params.stem_min_area / working.resolution ** 2,
+                             min_elongation=params.stem_elongation)
+        if stems.any():
+            mean_shift = rerun_within(mean_shift, working, params, stems)
+            lap("stems")
+            basin_labels, partition = group_basins(grid, params, working, mean_shift, labelled,
+                                                   distance, lap)
+        else:
+            lap("stems")
 
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)

@@ -8,7 +8,7 @@ region. Later stages may join basins into larger regions, but a basin is
 always one piece of safe space whose cells all converge to its mode.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -95,3 +95,59 @@ def run_mean_shift(working, params):
     return MeanShift(bandwidth_cells=bandwidth, next_cell=next_cell, density=density,
                      steps=steps, basin_of_cell=basin_of_cell,
                      basin_mode=standing.astype(np.int64), stats=stats)
+
+
+def rerun_within(mean_shift, working, params, cells):
+    """The mean-shift again, with ``cells`` shifting among themselves only.
+
+    The cells of ``cells`` (and every cell whose convergence path passes
+    through one of them) get new successors from a mean-shift whose density
+    and straight segments are confined to them, so they converge to maxima of
+    their own; every other cell keeps its path, basin and mode.
+
+    Parameters
+    ----------
+    mean_shift : MeanShift
+    working : WorkingGrid
+    params : Params
+    cells : ndarray of bool, shape working.shape
+
+    Returns
+    -------
+    MeanShift
+        Basins renumbered so that their modes stay in raster order.
+    """
+    inside = _with_paths_through(mean_shift, cells.ravel() & working.safe.ravel())
+    if not inside.any():
+        return mean_shift
+    confined = replace(working, safe=working.safe & inside.reshape(working.shape))
+    local = run_mean_shift(confined, params)
+    kept = np.flatnonzero(~inside[mean_shift.basin_mode])
+    modes = np.concatenate([mean_shift.basin_mode[kept], local.basin_mode])
+    order = np.argsort(modes, kind="stable")
+    new_id = np.empty(modes.shape[0], dtype=np.int32)
+    new_id[order] = np.arange(modes.shape[0], dtype=np.int32)
+    old_to_new = np.full(mean_shift.n_basins + 1, -1, dtype=np.int32)  # index -1 -> -1
+    old_to_new[kept] = new_id[:kept.shape[0]]
+    local_to_new = np.append(new_id[kept.shape[0]:], np.int32(-1))
+    basin_of_cell = np.where(inside, local_to_new[local.basin_of_cell],
+                             old_to_new[mean_shift.basin_of_cell]).astype(np.int32)
+    stats = {**mean_shift.stats, "basins": int(modes.shape[0]),
+             "rerun_cells": int(np.count_nonzero(confined.safe))}
+    return MeanShift(bandwidth_cells=mean_shift.bandwidth_cells,
+                     next_cell=np.where(inside, local.next_cell, mean_shift.next_cell),
+                     density=np.where(inside, local.density, mean_shift.density),
+                     steps=np.where(inside, local.steps, mean_shift.steps),
+                     basin_of_cell=basin_of_cell, basin_mode=modes[order], stats=stats)
+
+
+def _with_paths_through(mean_shift, cells):
+    """``cells`` and every cell whose convergence path passes through one of them."""
+    touched = cells.copy()
+    steps, successor = mean_shift.steps, mean_shift.next_cell
+    # A cell's successor is one shift nearer its mode, so walking outwards from
+    # the modes settles each cell after its successor.
+    for step in range(1, int(steps.max(initial=0)) + 1):
+        level = np.flatnonzero(steps == step)
+        touched[level] |= touched[successor[level]]
+    return touched

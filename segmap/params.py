@@ -98,6 +98,19 @@ class Params:
         many times the square of its widest point's diameter (twice its
         largest distance to an obstacle): a square room is about 1, a 2 x 1
         room 2, a corridor piece 5 m long and 1.5 m wide 3.3.
+    stem_ratio : float or None
+        Corridors that open straight onto a much wider space have no
+        clearance maximum of their own, so they join the region they open
+        onto. A part of a region that an opening by a disc of this share of
+        the region's widest point takes away, and that is large and
+        elongated (below), becomes a region of its own (see
+        :mod:`segmap.stems`). ``None`` keeps regions as the fusion leaves them.
+    stem_min_area : float
+        Smallest stem, and smallest rest of its region, in m^2.
+    stem_elongation : float
+        A stem's area is at least this many times the square of its widest
+        point's diameter (a corridor piece 6 m long and 1.5 m wide is 4; a
+        door's stub, a niche or a room's corner is about 1).
     label_clutter : bool
         Label clutter cells with the region around them, so a table belongs
         to its room as people count it (``labels.png`` then has labels on
@@ -149,6 +162,9 @@ class Params:
     convex_fusion_below: float | None = 0.87
     convexity_loss: float = 0.05
     compact_elongation: float = 2.0
+    stem_ratio: float | None = 0.35
+    stem_min_area: float = 3.0
+    stem_elongation: float = 3.0
     label_clutter: bool = True
     label_furniture: bool = True
     outline_solidity: float = 0.75
@@ -192,6 +208,12 @@ class Params:
         if self.convexity_loss < 0:
             raise SegmapError(f"convexity_loss must be >= 0, got {self.convexity_loss}")
         _check_positive(self, "compact_elongation")
+        if self.stem_ratio is not None:
+            _check_positive(self, "stem_ratio")
+            if self.stem_ratio >= 1:
+                raise SegmapError(f"stem_ratio must be in (0, 1), got {self.stem_ratio}")
+        for name in ("stem_min_area", "stem_elongation"):
+            _check_positive(self, name)
         for name in ("outline_solidity", "outline_rectangularity"):
             _check_positive(self, name)
             if getattr(self, name) > 1:
@@ -228,7 +250,8 @@ def _check_positive(params, name):
 _FIELD_NAMES = tuple(f.name for f in fields(Params))
 _FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
                  "min_region_area", "clutter_area", "clutter_elongation", "fusion_ratio",
-                 "fusion_reach", "convex_fusion_below", "convexity_loss", "compact_elongation"}
+                 "fusion_reach", "convex_fusion_below", "convexity_loss", "compact_elongation",
+                 "stem_ratio", "stem_min_area", "stem_elongation"}
 
 
 def _coerce(name, value):

@@ -161,7 +161,8 @@ def test_density_kernel_matches_a_direct_sum():
     ({"sigma": float("nan")}, "sigma"), ({"fill": "yes"}, "fill"),
     ({"min_region_area": -2.0}, "min_region_area"), ({"nonsense": 1}, "unknown parameter"),
     ({"convex_fusion_below": 0}, "convex_fusion_below"), ({"convexity_loss": -0.1}, "convexity_loss"),
-    ({"compact_elongation": 0}, "compact_elongation"),
+    ({"compact_elongation": 0}, "compact_elongation"), ({"stem_ratio": 1.0}, "stem_ratio"),
+    ({"stem_min_area": 0}, "stem_min_area"), ({"stem_elongation": -1.0}, "stem_elongation"),
 ])
 def test_invalid_parameters_are_clean_errors(changes, message):
     with pytest.raises(SegmapError, match=message):

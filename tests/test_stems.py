@@ -1,0 +1,111 @@
+"""Stems (segmap.stems): corridors that open straight onto a wider space become regions."""
+
+import numpy as np
+import pytest
+
+from segmap import evaluation as ev
+from segmap.api import segment
+from segmap.clearance import build_working_grid
+from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.io import load_map
+from segmap.kernels.labels import distance_to_false
+from segmap.kernels.meanshift import segment_is_clear
+from segmap.meanshift import rerun_within, run_mean_shift
+from segmap.params import Params
+from segmap.stems import narrow_stems
+
+from conftest import shared_path
+
+NO_STEMS = Params(stem_ratio=None)
+HALL = (100, 100)
+
+
+def hall_with_corridor(width=30, length=120):
+    """A 9 x 9 m hall with a dead-end corridor ``width`` x ``length`` cells (0.05 m) off its side."""
+    cells = np.full((200, 200 + length), OCCUPIED, dtype=np.uint8)
+    cells[10:190, 10:190] = FREE
+    cells[100 - width // 2:100 + width // 2, 190:190 + length] = FREE
+    return OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
+
+
+def test_a_dead_end_corridor_off_a_hall_is_a_region_of_its_own():
+    grid = hall_with_corridor()
+    far_end = (100, 300)
+    with_stems, without = segment(grid, Params()), segment(grid, NO_STEMS)
+    # the corridor has no clearance maximum of its own: the mean-shift gives it to the hall
+    assert without.n_regions == 1
+    assert with_stems.n_regions == 2
+    assert with_stems.labels[HALL] != with_stems.labels[far_end]
+    corridor = with_stems.labels == with_stems.labels[far_end]
+    assert np.all(corridor[85:115, 200:310])          # the corridor, whole
+    assert not np.any(corridor[:, :185])              # and nothing of the hall
+
+
+def test_a_short_bay_stays_with_its_hall():
+    assert segment(hall_with_corridor(length=40), Params()).n_regions == 1
+
+
+def test_cells_of_a_stem_converge_within_it_along_clear_segments():
+    result = segment(hall_with_corridor(), Params())
+    ms, working = result.mean_shift, result.working
+    width = working.shape[1]
+    assert ms.stats["rerun_cells"] > 0
+    labelled = np.flatnonzero(ms.basin_of_cell >= 0)
+    for cell in labelled[::5]:
+        path = ms.convergence_path(cell)
+        assert path[-1] == ms.basin_mode[ms.basin_of_cell[cell]]
+        for a, b in zip(path[:-1], path[1:]):
+            assert segment_is_clear(working.safe, a // width, a % width, b // width, b % width)
+        assert all(ms.basin_of_cell[p] == ms.basin_of_cell[cell] for p in path)
+    assert np.all(np.diff(ms.basin_mode) > 0)  # modes stay in raster order
+
+
+def test_rerun_moves_only_the_cells_and_the_paths_through_them():
+    grid, params = hall_with_corridor(), Params()
+    working = build_working_grid(grid, params)
+    before = run_mean_shift(working, params)
+    cells = np.zeros(working.shape, dtype=bool)
+    cells[45:55, 100:155] = True  # the middle of the corridor's far part, in working cells
+    after = rerun_within(before, working, params, cells)
+    safe = np.flatnonzero(working.safe.ravel())
+    through = np.array([cells.ravel()[before.convergence_path(i)].any() for i in safe])
+    # the corridor's edge cells shift through its middle, so they are rerun too
+    assert through.sum() > np.count_nonzero(cells & working.safe)
+    mode_before = before.basin_mode[before.basin_of_cell]
+    mode_after = after.basin_mode[after.basin_of_cell]
+    kept = safe[~through]
+    assert np.array_equal(after.next_cell[kept], before.next_cell[kept])
+    assert np.array_equal(after.steps[kept], before.steps[kept])
+    assert np.array_equal(mode_after[kept], mode_before[kept])
+    rerun = np.zeros(working.safe.size, dtype=bool)
+    rerun[safe[through]] = True
+    for i in safe[through]:  # confined to the rerun cells, whatever path they had before
+        assert rerun[after.convergence_path(i)].all()
+    assert rerun_within(before, working, params, np.zeros_like(cells)) is before
+
+
+def test_narrow_stems_needs_a_wide_body_a_large_part_and_an_elongated_one():
+    regions = np.full((60, 120), -1, dtype=np.int64)
+    regions[5:55, 5:55] = 0          # a 50 x 50 body
+    regions[25:35, 55:115] = 0       # a 10 x 60 arm off it
+    clearance = distance_to_false(regions >= 0)
+    arm = narrow_stems(regions, clearance, ratio=0.35, min_cells=100, min_elongation=3.0)
+    assert arm[30, 80] and not arm[30, 30]
+    assert not narrow_stems(regions, clearance, ratio=0.35, min_cells=1000,
+                            min_elongation=3.0).any()   # the arm is too small
+    assert not narrow_stems(regions, clearance, ratio=0.35, min_cells=100,
+                            min_elongation=10.0).any()  # or not elongated enough
+
+
+def test_freiburg101_dead_end_corridors_become_regions():
+    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", "Freiburg101_scan.png"),
+                    resolution=0.05, free_above=250)
+    truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth",
+                                             "Freiburg101_scan.png"))
+    scores = {name: ev.evaluate_pair(ev.segmentation_from_labels(
+        segment(grid, params).labels_in_image_frame()), truth)
+        for name, params in (("with", Params()), ("without", NO_STEMS))}
+    # measured: MCC 0.610 -> 0.762, F1 0.842 -> 0.952, Bormann precision 0.992 -> 0.984
+    assert scores["with"]["maoris_mcc"] > scores["without"]["maoris_mcc"] + 0.1
+    assert scores["with"]["f1"] > scores["without"]["f1"] + 0.05
+    assert scores["with"]["bormann_precision"] > 0.98
