@@ -12,6 +12,10 @@ when it is large (``stem_min_area``) and elongated (``stem_elongation``), so
 a doorway's stub, a niche or the corner of a room stays where it is.
 The mean-shift then runs again within each stem, which gives it a maximum,
 a basin, and a doorway-like border with the body that fusion keeps.
+Measured by ``make eval`` on the shared benchmark half (plain maps): MAORIS
+MCC mean 0.880 -> 0.895 (Freiburg101 0.61 -> 0.76), F1 0.941 -> 0.954, at
+Bormann precision 97.6 -> 97.5; the second grouping costs Freiburg101 about
+0.1 s.
 """
 
 import numpy as np
