@@ -8,9 +8,10 @@ from scipy.optimize import linear_sum_assignment
 from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density, segment_is_clear
+from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density
 from segmap.params import Params, resolve_params
 
+from invariants import assert_paths_converge_along_clear_segments
 from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_border
 
 EIGHT = np.ones((3, 3), dtype=bool)
@@ -35,16 +36,7 @@ def test_centres_are_local_maxima_of_the_density(office_result):
 
 
 def test_every_safe_cell_converges_to_its_basin_mode_along_clear_segments(office_result):
-    ms, working = office_result.mean_shift, office_result.working
-    width = working.shape[1]
-    labelled = np.flatnonzero(ms.basin_of_cell >= 0)
-    assert labelled.size > 0
-    for cell in labelled[::7]:
-        path = ms.convergence_path(cell)
-        assert path[-1] == ms.basin_mode[ms.basin_of_cell[cell]]
-        for a, b in zip(path[:-1], path[1:]):
-            assert segment_is_clear(working.safe, a // width, a % width, b // width, b % width)
-        assert all(ms.basin_of_cell[p] == ms.basin_of_cell[cell] for p in path)
+    assert_paths_converge_along_clear_segments(office_result.mean_shift, office_result.working, 7)
 
 
 def test_each_region_is_one_eight_connected_piece(office_result):

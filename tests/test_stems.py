@@ -1,7 +1,6 @@
 """Stems (segmap.stems): corridors that open straight onto a wider space become regions."""
 
 import numpy as np
-import pytest
 
 from segmap import evaluation as ev
 from segmap.api import segment
@@ -9,12 +8,12 @@ from segmap.clearance import build_working_grid
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import load_map
 from segmap.kernels.labels import distance_to_false
-from segmap.kernels.meanshift import segment_is_clear
 from segmap.meanshift import rerun_within, run_mean_shift
 from segmap.params import Params
 from segmap.stems import narrow_stems
 
 from conftest import shared_path
+from invariants import assert_paths_converge_along_clear_segments
 
 NO_STEMS = Params(stem_ratio=None)
 HALL = (100, 100)
@@ -47,16 +46,9 @@ def test_a_short_bay_stays_with_its_hall():
 
 def test_cells_of_a_stem_converge_within_it_along_clear_segments():
     result = segment(hall_with_corridor(), Params())
-    ms, working = result.mean_shift, result.working
-    width = working.shape[1]
+    ms = result.mean_shift
     assert ms.stats["rerun_cells"] > 0
-    labelled = np.flatnonzero(ms.basin_of_cell >= 0)
-    for cell in labelled[::5]:
-        path = ms.convergence_path(cell)
-        assert path[-1] == ms.basin_mode[ms.basin_of_cell[cell]]
-        for a, b in zip(path[:-1], path[1:]):
-            assert segment_is_clear(working.safe, a // width, a % width, b // width, b % width)
-        assert all(ms.basin_of_cell[p] == ms.basin_of_cell[cell] for p in path)
+    assert_paths_converge_along_clear_segments(ms, result.working, 5)
     assert np.all(np.diff(ms.basin_mode) > 0)  # modes stay in raster order
 
 
