@@ -38,7 +38,7 @@ import heapq
 import numpy as np
 from scipy import ndimage
 
-from .geometry import cell_corners, convex_hull
+from .geometry import cell_corners, convex_hull, elongation
 from .kernels.labels import border_cells, near_border_peaks
 
 
@@ -100,7 +100,7 @@ class ConvexityTest:
 
     def _compact(self, shape):
         cells, widest, _ = shape
-        return cells < self.compact_elongation * max(2.0 * widest, 1.0) ** 2
+        return elongation(cells, widest) < self.compact_elongation
 
     def _measure(self, region):
         if region not in self._shape:

@@ -55,6 +55,17 @@ def convex_hull(points):
         return None
 
 
+def elongation(n_cells, widest):
+    """How much longer than wide a set of cells is: its area over the square of its widest diameter.
+
+    ``widest`` is the largest distance (cells) from one of its cells to the
+    nearest obstacle, so the diameter is twice it (at least one cell). A
+    square is about 1, a 2 x 1 rectangle 2, a corridor ``k`` times longer
+    than wide about ``k``.
+    """
+    return np.asarray(n_cells, dtype=float) / np.maximum(2.0 * np.asarray(widest, dtype=float), 1.0) ** 2
+
+
 def opening(mask, radius):
     """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask)."""
     if radius <= 0 or not mask.any():

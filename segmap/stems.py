@@ -21,7 +21,7 @@ Bormann precision 97.6 -> 97.5; the second grouping costs Freiburg101 about
 import numpy as np
 from scipy import ndimage
 
-from .geometry import opening
+from .geometry import elongation, opening
 from .kernels.labels import label_maxima
 
 
@@ -66,8 +66,7 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
             continue
         sizes = np.bincount(parts.ravel(), minlength=count + 1)
         widest = label_maxima(np.ascontiguousarray(width, dtype=np.float64), parts.astype(np.int32), count)
-        diameter = np.maximum(2.0 * widest, 1.0)
-        keep = (sizes >= min_cells) & (sizes >= min_elongation * diameter ** 2)
+        keep = (sizes >= min_cells) & (elongation(sizes, np.maximum(widest, 0.0)) >= min_elongation)
         keep[0] = False
         stems[box] |= keep[parts]
     return stems
