@@ -709,7 +709,9 @@ def routing_npz_bytes(segmentation):
     """``routing.npz``: the arrays a planner needs that the map and parameters do not give.
 
     Written as a zip with fixed timestamps, so the same segmentation always
-    gives the same bytes; ``numpy.load`` reads it.
+    gives the same bytes; ``numpy.load`` reads it. Deflated at the fastest
+    level, since writing it is part of every run: on Freiburg101 23 ms for
+    263 kB instead of 57 ms for 171 kB.
     """
     ms, working = segmentation.mean_shift, segmentation.working
     arrays = {
@@ -734,7 +736,7 @@ def routing_npz_bytes(segmentation):
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
-            archive.writestr(info, member.getvalue())
+            archive.writestr(info, member.getvalue(), compresslevel=1)
     return buffer.getvalue()
 
 

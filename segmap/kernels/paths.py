@@ -14,7 +14,7 @@ ties by cell index, so every result is the same whatever the thread count.
 import heapq
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _SQRT2 = np.sqrt(2.0)
 _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
@@ -233,45 +233,63 @@ def chain_of(next_cell, steps, start):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor):
     """Length (map cells) and least clearance of every working cell's convergence path.
 
-    Cells are taken in increasing number of steps, so each successor is done
-    before the cells that step onto it. Lengths run between working cell
-    centres (``safe_width`` working cells a row, ``factor`` map cells each);
-    clearances between poses, NaN poses skipped. Cells without a basin get
-    length ``inf`` and clearance -1.
+    Cells are taken level by level in increasing number of steps, so each
+    successor is done before the cells that step onto it, and the cells of
+    one level, independent of each other, in parallel. Lengths run between
+    working cell centres (``safe_width`` working cells a row, ``factor`` map
+    cells each); clearances between poses, NaN poses skipped. Cells without a
+    basin get length ``inf`` and clearance -1.
     """
     n = next_cell.shape[0]
     length = np.full(n, np.inf)
     lowest = np.full(n, -1.0)
-    order = np.argsort(steps, kind="mergesort")
-    for k in range(n):
-        cell = order[k]
-        s = steps[cell]
-        if s < 0:
-            continue
-        nxt = next_cell[cell]
-        # A cell without a pose (NaN: inside clutter) adds no clearance.
-        posed = not np.isnan(pose_rows[cell])
-        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
-            if posed else np.inf
-        if s == 0:
-            length[cell] = 0.0
-            lowest[cell] = here if posed else distance.max()
-            continue
-        width = safe_width
-        dr = float(nxt // width - cell // width)
-        dc = float(nxt % width - cell % width)
-        step = here
-        if posed and not np.isnan(pose_rows[nxt]):
-            step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
-                                     pose_rows[nxt], pose_cols[nxt])
-            if step < 0.0:
-                step = here
-        length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
-        lowest[cell] = min(lowest[nxt], step)
+    top = -1
+    for i in range(n):
+        if steps[i] > top:
+            top = steps[i]
+    if top < 0:
+        return length, lowest
+    # Counting sort by steps: level s holds order[first[s]:first[s + 1]].
+    first = np.zeros(top + 2, dtype=np.int64)
+    for i in range(n):
+        if steps[i] >= 0:
+            first[steps[i] + 1] += 1
+    for s in range(top + 1):
+        first[s + 1] += first[s]
+    order = np.empty(first[top + 1], dtype=np.int64)
+    slot = first[:-1].copy()
+    for i in range(n):
+        s = steps[i]
+        if s >= 0:
+            order[slot[s]] = i
+            slot[s] += 1
+    farthest = distance.max()
+    for s in range(top + 1):
+        for k in prange(first[s], first[s + 1]):
+            cell = order[k]
+            nxt = next_cell[cell]
+            # A cell without a pose (NaN: inside clutter) adds no clearance.
+            posed = not np.isnan(pose_rows[cell])
+            here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
+                if posed else np.inf
+            if s == 0:
+                length[cell] = 0.0
+                lowest[cell] = here if posed else farthest
+                continue
+            dr = float(nxt // safe_width - cell // safe_width)
+            dc = float(nxt % safe_width - cell % safe_width)
+            step = here
+            if posed and not np.isnan(pose_rows[nxt]):
+                step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
+                                         pose_rows[nxt], pose_cols[nxt])
+                if step < 0.0:
+                    step = here
+            length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
+            lowest[cell] = min(lowest[nxt], step)
     return length, lowest
 
 
