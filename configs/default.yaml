@@ -29,3 +29,5 @@ compact_elongation: 2.0
 stem_ratio: 0.35
 stem_min_area: 3.0
 stem_elongation: 3.0
+sliver_width: 0.2
+sliver_area: 0.1

@@ -19,3 +19,4 @@ label_clutter: false
 label_furniture: false
 fusion_ratio: null
 stem_ratio: null
+sliver_width: null

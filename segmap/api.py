@@ -10,6 +10,7 @@ from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
 from .furniture import label_furniture
 from .fusion import ConvexityTest, fuse_by_saddle, near_border_widths
+from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
 from .stems import narrow_stems
@@ -162,8 +163,15 @@ def segment(grid, params=None):
     # With label_clutter the fill also crosses clutter (furniture, unobserved specks): its cells
     # are then labelled with their room.
     labelled = open_space | passable if params.label_clutter else passable
+    # Free space too narrow for a passage is not part of the room it leaks from; it is
+    # still free space, not an obstacle, so the furniture outlines do not claim it either.
+    fillable = labelled
+    if params.sliver_width is not None:
+        fillable = labelled & ~thin_parts(open_space, distance,
+                                          params.sliver_width / 2 / grid.resolution,
+                                          params.sliver_area / grid.resolution ** 2)
     lap("fill")
-    basin_labels, partition = group_basins(grid, params, working, mean_shift, labelled, distance, lap)
+    basin_labels, partition = group_basins(grid, params, working, mean_shift, fillable, distance, lap)
 
     if params.stem_ratio is not None and mean_shift.n_basins > 1:
         stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
@@ -174,7 +182,7 @@ def segment(grid, params=None):
         if stems.any():
             mean_shift = rerun_within(mean_shift, working, params, stems)
             lap("stems")
-            basin_labels, partition = group_basins(grid, params, working, mean_shift, labelled,
+            basin_labels, partition = group_basins(grid, params, working, mean_shift, fillable,
                                                    distance, lap)
         else:
             lap("stems")

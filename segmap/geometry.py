@@ -5,6 +5,7 @@ set of cells encloses every cell whole and a single cell has area 1.
 """
 
 import numpy as np
+from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from .kernels.labels import distance_to_false
@@ -74,6 +75,37 @@ def opening(mask, radius):
     kept = np.zeros(mask.shape, dtype=bool)
     kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
     return kept
+
+
+def thin_parts(mask, distance, radius, min_cells):
+    """Pieces of ``mask`` that a disc of ``radius`` cells cannot enter, of ``min_cells`` or more.
+
+    What a morphological opening by the disc takes away, as 8-connected
+    pieces; the smaller ones (a room's corners, a dent in a wall) are left out.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    distance : ndarray of float64, shape (H, W)
+        Distance (cells) of each cell of ``mask`` to the nearest cell outside it.
+    radius : float
+    min_cells : float
+
+    Returns
+    -------
+    ndarray of bool, shape (H, W)
+    """
+    reach = int(np.floor(radius))
+    offsets = np.arange(-reach, reach + 1) ** 2
+    disc = np.add.outer(offsets, offsets) <= radius * radius
+    # A dilation by a small footprint is cheaper than the distance transform
+    # that opening() uses, which matters on whole maps.
+    thin = mask & ~ndimage.binary_dilation(distance > radius, disc)
+    pieces, count = ndimage.label(thin, np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return thin
+    sizes = np.bincount(pieces[thin], minlength=count + 1)
+    return thin & (sizes[pieces] >= min_cells)
 
 
 def within(targets, radius):

@@ -111,6 +111,16 @@ class Params:
         A stem's area is at least this many times the square of its widest
         point's diameter (a corridor piece 6 m long and 1.5 m wide is 4; a
         door's stub, a niche or a room's corner is about 1).
+    sliver_width : float or None
+        Free space narrower than about this (metres) is no passage for a robot
+        or a person: a scan leaking through gaps in a wall into a strip
+        outside it, rays into a solid block, a gap behind a cupboard. Such
+        pieces of at least ``sliver_area`` belong to no region (the fill does
+        not enter them), so a room does not reach through its wall. ``None``
+        labels all free space that the fill reaches.
+    sliver_area : float
+        Smallest piece (m^2) left out as a sliver; smaller ones, such as the
+        corners of a room that the width test also takes, stay in their region.
     label_clutter : bool
         Label clutter cells with the region around them, so a table belongs
         to its room as people count it (``labels.png`` then has labels on
@@ -165,6 +175,8 @@ class Params:
     stem_ratio: float | None = 0.35
     stem_min_area: float = 3.0
     stem_elongation: float = 3.0
+    sliver_width: float | None = 0.2
+    sliver_area: float = 0.1
     label_clutter: bool = True
     label_furniture: bool = True
     outline_solidity: float = 0.75
@@ -214,6 +226,11 @@ class Params:
                 raise SegmapError(f"stem_ratio must be in (0, 1), got {self.stem_ratio}")
         for name in ("stem_min_area", "stem_elongation"):
             _check_positive(self, name)
+        if self.sliver_width is not None:
+            _check_positive(self, "sliver_width")
+        _check_number(self, "sliver_area")
+        if self.sliver_area < 0:
+            raise SegmapError(f"sliver_area must be >= 0, got {self.sliver_area}")
         for name in ("outline_solidity", "outline_rectangularity"):
             _check_positive(self, name)
             if getattr(self, name) > 1:
@@ -251,7 +268,7 @@ _FIELD_NAMES = tuple(f.name for f in fields(Params))
 _FLOAT_FIELDS = {"sigma", "safe_threshold", "bandwidth", "working_resolution", "epsilon",
                  "min_region_area", "clutter_area", "clutter_elongation", "fusion_ratio",
                  "fusion_reach", "convex_fusion_below", "convexity_loss", "compact_elongation",
-                 "stem_ratio", "stem_min_area", "stem_elongation"}
+                 "stem_ratio", "stem_min_area", "stem_elongation", "sliver_width", "sliver_area"}
 
 
 def _coerce(name, value):

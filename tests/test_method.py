@@ -155,6 +155,7 @@ def test_density_kernel_matches_a_direct_sum():
     ({"convex_fusion_below": 0}, "convex_fusion_below"), ({"convexity_loss": -0.1}, "convexity_loss"),
     ({"compact_elongation": 0}, "compact_elongation"), ({"stem_ratio": 1.0}, "stem_ratio"),
     ({"stem_min_area": 0}, "stem_min_area"), ({"stem_elongation": -1.0}, "stem_elongation"),
+    ({"sliver_width": 0}, "sliver_width"), ({"sliver_area": -0.1}, "sliver_area"),
 ])
 def test_invalid_parameters_are_clean_errors(changes, message):
     with pytest.raises(SegmapError, match=message):

@@ -97,7 +97,7 @@ def test_freiburg101_dead_end_corridors_become_regions():
     scores = {name: ev.evaluate_pair(ev.segmentation_from_labels(
         segment(grid, params).labels_in_image_frame()), truth)
         for name, params in (("with", Params()), ("without", NO_STEMS))}
-    # measured: MCC 0.610 -> 0.762, F1 0.842 -> 0.952, Bormann precision 0.992 -> 0.984
+    # measured: MCC 0.793 -> 0.991, F1 0.842 -> 0.952, Bormann precision 0.992 -> 0.984
     assert scores["with"]["maoris_mcc"] > scores["without"]["maoris_mcc"] + 0.1
     assert scores["with"]["f1"] > scores["without"]["f1"] + 0.05
     assert scores["with"]["bormann_precision"] > 0.98

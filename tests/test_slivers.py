@@ -1,0 +1,89 @@
+"""Slivers: free space too narrow for a passage belongs to no region."""
+
+import numpy as np
+import pytest
+
+from segmap import evaluation as ev
+from segmap.api import segment
+from segmap.geometry import opening, thin_parts
+from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.io import load_map
+from segmap.kernels.labels import distance_to_false
+from segmap.params import Params
+
+from conftest import shared_path
+
+NO_SLIVERS = Params(sliver_width=None)
+
+
+def room_leaking_through_its_wall(strip=3, pinholes=(60, 140)):
+    """A 9 x 9 m room (0.05 m cells) whose east wall, 3 cells thick, has one-cell holes
+    into a ``strip``-cell wide free band outside it, as a scan leaking past a wall leaves."""
+    cells = np.full((200, 220), OCCUPIED, dtype=np.uint8)
+    cells[10:190, 10:190] = FREE
+    cells[10:190, 193:193 + strip] = FREE
+    for row in pinholes:
+        cells[row, 190:193] = FREE
+    return OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
+
+
+def test_a_strip_behind_a_leaky_wall_is_not_part_of_the_room():
+    grid = room_leaking_through_its_wall()
+    leaky, plain = segment(grid, NO_SLIVERS), segment(grid, Params())
+    strip = np.zeros(grid.shape, dtype=bool)
+    strip[10:190, 193:196] = True
+    room = leaky.labels[100, 100]
+    assert room > 0 and np.all(leaky.labels[strip] == room)  # the fill reaches through the holes
+    assert np.all(plain.labels[strip] == 0)
+    inside = np.zeros(grid.shape, dtype=bool)
+    inside[10:190, 10:190] = True
+    # the room itself, corners included, stays whole
+    assert np.all(plain.labels[inside] == plain.labels[100, 100])
+    assert plain.n_regions == leaky.n_regions == 1
+
+
+def test_a_narrow_but_passable_corridor_is_no_sliver():
+    cells = np.full((120, 300), OCCUPIED, dtype=np.uint8)
+    cells[10:110, 10:110] = FREE
+    cells[10:110, 190:290] = FREE
+    cells[55:67, 110:190] = FREE   # 0.6 m wide, 4 m long
+    grid = OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
+    with_slivers, without = segment(grid, Params()), segment(grid, NO_SLIVERS)
+    assert np.array_equal(with_slivers.labels, without.labels)
+    assert np.all(with_slivers.labels[55:67, 110:190] > 0)
+
+
+def test_thin_parts_is_what_an_opening_takes_away_less_the_small_pieces():
+    rng = np.random.default_rng(7)
+    mask = rng.random((90, 120)) > 0.12
+    mask[20:40, 10:100] = True
+    distance = distance_to_false(mask)
+    for radius in (1.0, 1.5, 2.0, 3.5):
+        removed = mask & ~opening(mask, radius)
+        assert np.array_equal(thin_parts(mask, distance, radius, 0), removed)
+        big = thin_parts(mask, distance, radius, 30)
+        assert np.all(removed[big])
+    line = np.zeros((20, 40), dtype=bool)
+    line[5:15, 5:35] = True
+    line[10, 35:40] = True     # a spur, of which the disc reaches the first cell
+    distance = distance_to_false(line)
+    spur = thin_parts(line, distance, 2.0, 4)
+    assert spur[10, 36:40].all() and np.count_nonzero(spur[8:13, 34:]) == 4
+    assert not thin_parts(line, distance, 2.0, 5)[10, 36:40].any()
+
+
+def test_freiburg101_regions_stop_at_the_outer_wall():
+    """Outside Freiburg101's outer walls lie free strips that the scan reached through
+    gaps in the walls; the ground truth has them as free space, and MAORIS's erosion makes
+    zones of the wider bits, which no room of the ground truth matches."""
+    name = "Freiburg101_scan.png"
+    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", name),
+                    resolution=0.05, free_above=250)
+    truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth", name))
+    scores = {key: ev.evaluate_pair(ev.segmentation_from_labels(
+        segment(grid, params).labels_in_image_frame()), truth)
+        for key, params in (("with", Params()), ("without", NO_SLIVERS))}
+    # measured: MCC 0.762 -> 0.991 at Bormann recall 0.902 -> 0.902, precision 0.984 -> 0.984
+    assert scores["with"]["maoris_mcc"] > scores["without"]["maoris_mcc"] + 0.15
+    assert scores["with"]["bormann_recall"] == pytest.approx(scores["without"]["bormann_recall"],
+                                                             abs=0.005)
