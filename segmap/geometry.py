@@ -104,8 +104,13 @@ def thin_parts(mask, distance, radius, min_cells):
     pieces, count = ndimage.label(thin, np.ones((3, 3), dtype=bool))
     if count == 0:
         return thin
-    sizes = np.bincount(pieces[thin], minlength=count + 1)
-    return thin & (sizes[pieces] >= min_cells)
+    # thin cells are few: gather over them only, not over the whole map
+    cells = np.flatnonzero(thin)
+    piece = pieces.ravel()[cells]
+    sizes = np.bincount(piece, minlength=count + 1)
+    kept = np.zeros(thin.shape, dtype=bool)
+    kept.ravel()[cells[sizes[piece] >= min_cells]] = True
+    return kept
 
 
 def within(targets, radius):
