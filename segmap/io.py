@@ -63,6 +63,7 @@ Every problem with the input raises :class:`~segmap.errors.SegmapError` naming
 the file, never another exception. The loader writes no file.
 """
 
+import importlib
 import io
 import math
 import re
@@ -679,6 +680,32 @@ def _plain_bitmap(data, delimiter, width, height, path):
 _SIXTEEN_BIT_MODES = ("I;16", "I;16L", "I;16B", "I;16N", "I")
 
 
+#: The Pillow plugin module of each format in :data:`PILLOW_FORMATS`.
+_PILLOW_PLUGINS = {"PNG": "PngImagePlugin", "BMP": "BmpImagePlugin", "GIF": "GifImagePlugin",
+                   "TIFF": "TiffImagePlugin", "JPEG": "JpegImagePlugin", "WEBP": "WebPImagePlugin"}
+
+
+def _pillow_formats():
+    """The formats of :data:`PILLOW_FORMATS` that this Pillow can open.
+
+    Only their plugins are imported: ``Image.init()`` would import all of
+    Pillow's forty-odd plugins, some 20 ms of every run, for formats the
+    loader refuses anyway.
+
+    Returns
+    -------
+    list of str
+        Format names, in the order of :data:`PILLOW_FORMATS`.
+    """
+    for name in PILLOW_FORMATS:
+        if name not in Image.OPEN:
+            try:
+                importlib.import_module(f"PIL.{_PILLOW_PLUGINS[name]}")
+            except ImportError:  # a Pillow built without this format's codec
+                pass
+    return [name for name in PILLOW_FORMATS if name in Image.OPEN]
+
+
 def _read_with_pillow(data, path, max_cells):
     try:
         with warnings.catch_warnings():
@@ -686,8 +713,7 @@ def _read_with_pillow(data, path, max_cells):
             # large images; the pixels are what counts and the cell limit is
             # checked below, so its warnings would only break the one-line report.
             warnings.simplefilter("ignore")
-            Image.init()
-            formats = [name for name in PILLOW_FORMATS if name in Image.OPEN]
+            formats = _pillow_formats()
             with Image.open(io.BytesIO(data), formats=formats) as image:
                 _check_size(*image.size, path, max_cells)
                 image.load()

@@ -2,17 +2,17 @@
 same folder, then a rename, so a run stopped at any moment leaves either the
 old file or the new one, never half of one."""
 
-import io
 import json
 import os
+import struct
 import tempfile
+import zlib
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
-from .grid import FREE, UNKNOWN
+from .grid import OCCUPIED, UNKNOWN
 
 
 @contextmanager
@@ -91,11 +91,60 @@ def map_greys(cells):
     return _GREY_OF_STATE[cells]
 
 
-def png_bytes(array, mode=None):
-    """PNG encoding of an array; the same array always gives the same bytes."""
-    buffer = io.BytesIO()
-    Image.fromarray(array, mode=mode).save(buffer, format="PNG", optimize=False, compress_level=1)
-    return buffer.getvalue()
+#: PNG colour type of each number of channels: grey, grey + alpha, RGB, RGBA.
+_PNG_COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: The PNG row filter used on every row: "Up", the difference to the row above.
+_PNG_FILTER_UP = 2
+
+
+def _png_chunk(kind, data):
+    return (struct.pack(">I", len(data)) + kind + data
+            + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF))
+
+
+def png_bytes(array):
+    """PNG encoding of an image array; the same array always gives the same bytes.
+
+    Every row is stored with the "Up" filter and deflated at level 1. On the
+    benchmark maps that is about as small as Pillow's adaptive filtering (within
+    5 %) at under half its time, which counts because the three images are
+    written on every run.
+
+    Parameters
+    ----------
+    array : ndarray of uint8 or uint16, shape (H, W) or (H, W, C)
+        Grey (uint8 or uint16) or, with C = 2, 3 or 4 channels of uint8,
+        grey + alpha, RGB or RGBA.
+
+    Returns
+    -------
+    bytes
+        A non-interlaced PNG that decodes to ``array``.
+
+    Raises
+    ------
+    ValueError
+        For another shape or dtype.
+    """
+    array = np.asarray(array)
+    channels = 1 if array.ndim == 2 else (array.shape[2] if array.ndim == 3 else 0)
+    if channels not in _PNG_COLOUR_TYPES or array.dtype.kind != "u" \
+            or array.dtype.itemsize not in (1, 2) or (array.dtype.itemsize == 2 and channels != 1):
+        raise ValueError(f"no PNG encoding for an array of {array.dtype} with shape {array.shape}")
+    height, width = array.shape[:2]
+    depth = 8 * array.dtype.itemsize
+    rows = np.ascontiguousarray(array, dtype=array.dtype.newbyteorder(">")).view(np.uint8)
+    rows = rows.reshape(height, -1)
+    # One buffer for the filtered rows, each led by its filter byte: the
+    # images of a large map are tens of megabytes.
+    filtered = np.empty((height, rows.shape[1] + 1), dtype=np.uint8)
+    filtered[:, 0] = _PNG_FILTER_UP
+    filtered[:1, 1:] = rows[:1]
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
+    header = struct.pack(">IIBBBBB", width, height, depth, _PNG_COLOUR_TYPES[channels], 0, 0, 0)
+    return (_PNG_SIGNATURE + _png_chunk(b"IHDR", header)
+            + _png_chunk(b"IDAT", zlib.compress(filtered, 1)) + _png_chunk(b"IEND", b""))
 
 
 def labels_png(labels):
@@ -112,10 +161,21 @@ def regions_rgb(labels, cells):
     darker shade of its colour, so they stay visible as obstacles.
     """
     n = int(labels.max()) if labels.size else 0
-    rgb = region_colours(n)[labels]
-    given = ((labels > 0) & (cells != FREE))[..., None]
-    rgb = np.where(given, rgb // 2, rgb)
-    return np.where((labels == 0)[..., None], map_greys(cells)[..., None], rgb)
+    table = np.repeat(region_colours(n)[:, None, :], 3, axis=1)
+    table[:, OCCUPIED] //= 2
+    table[:, UNKNOWN] //= 2
+    table[0] = _GREY_OF_STATE[:, None]
+    return _lookup(table.reshape(-1, 3), labels, cells)
+
+
+def _lookup(table, labels, cells):
+    # The colour of each pixel from a table of (n + 1) labels x 3 cell states
+    # (FREE = 0, OCCUPIED = 1, UNKNOWN = 2), row ``label * 3 + state``.
+    # np.take along the rows is about three times as fast as fancy indexing.
+    index = labels.astype(np.intp)
+    index *= 3
+    index += cells
+    return np.take(table, index, axis=0)
 
 
 def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
@@ -131,7 +191,7 @@ def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
     table = np.where(np.arange(n + 1)[:, None, None] > 0,
                      (1 - alpha) * greys + alpha * colours, np.broadcast_to(greys, (n + 1, 3, 3)))
     table = np.round(table).astype(np.uint8).reshape(-1, 3)
-    out = table[labels.astype(np.int64) * 3 + cells]
+    out = _lookup(table, labels, cells)
     height, width = labels.shape
     radius = marker_radius or max(2, int(round(min(height, width) / 150)))
     for row, col in centres:

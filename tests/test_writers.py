@@ -1,0 +1,77 @@
+"""The output writers' own encodings, which replace Pillow's PNG writer on
+every `segmap segment` run: PNG images and their colour tables; and the
+Pillow plugins the loader imports."""
+
+import io
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from segmap.grid import FREE, OCCUPIED, UNKNOWN
+from segmap.writers import map_greys, png_bytes, region_colours, regions_rgb
+
+
+def _decoded(data):
+    with Image.open(io.BytesIO(data)) as image:
+        assert image.format == "PNG"
+        return image.mode, np.asarray(image)
+
+
+@pytest.mark.parametrize("shape, dtype, mode", [
+    ((7, 5), np.uint8, "L"),
+    ((7, 5, 2), np.uint8, "LA"),
+    ((7, 5, 3), np.uint8, "RGB"),
+    ((7, 5, 4), np.uint8, "RGBA"),
+    ((7, 5), np.uint16, "I;16"),
+    ((1, 9, 3), np.uint8, "RGB"),
+    ((9, 1), np.uint16, "I;16"),
+])
+def test_png_decodes_to_the_array(shape, dtype, mode):
+    rng = np.random.default_rng(3)
+    array = rng.integers(0, np.iinfo(dtype).max, size=shape, endpoint=True).astype(dtype)
+    decoded_mode, pixels = _decoded(png_bytes(array))
+    assert decoded_mode == mode
+    assert np.array_equal(pixels, array)
+
+
+def test_png_of_a_view_and_of_its_copy_are_the_same_bytes():
+    rng = np.random.default_rng(4)
+    array = rng.integers(0, 256, size=(40, 30, 3)).astype(np.uint8)
+    view = array[::2, ::-1]
+    assert png_bytes(view) == png_bytes(np.ascontiguousarray(view))
+    assert np.array_equal(_decoded(png_bytes(view))[1], view)
+
+
+@pytest.mark.parametrize("array", [np.zeros((3, 3), np.int32), np.zeros((3, 3), np.float64),
+                                   np.zeros((3, 3, 3), np.uint16), np.zeros((3, 3, 5), np.uint8),
+                                   np.zeros(4, np.uint8)])
+def test_png_refuses_what_it_cannot_encode(array):
+    with pytest.raises(ValueError):
+        png_bytes(array)
+
+
+def test_regions_rgb_is_colour_shade_or_map_grey_per_cell():
+    rng = np.random.default_rng(5)
+    labels = rng.integers(0, 6, size=(30, 40)).astype(np.int32)
+    cells = rng.choice(np.array([FREE, OCCUPIED, UNKNOWN], dtype=np.uint8), size=labels.shape)
+    colours = region_colours(int(labels.max()))
+    expected = np.where((cells == FREE)[..., None], colours[labels], colours[labels] // 2)
+    expected = np.where((labels == 0)[..., None], map_greys(cells)[..., None], expected)
+    assert np.array_equal(regions_rgb(labels, cells), expected)
+
+
+def test_reading_a_png_map_imports_only_the_plugins_of_the_loaders_formats(tmp_path):
+    # Image.init() would import all of Pillow's plugins, a cost of every run.
+    image = tmp_path / "map.png"
+    Image.fromarray(np.full((8, 8), 255, dtype=np.uint8)).save(image)
+    code = ("import sys; from segmap.io import load_map, PILLOW_FORMATS, _pillow_formats;"
+            f"load_map({str(image)!r});"
+            "assert _pillow_formats() == list(PILLOW_FORMATS), _pillow_formats();"
+            "print(*sorted(m for m in sys.modules if m.endswith('ImagePlugin')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # Pillow itself loads the PPM plugin with the common ones before opening anything.
+    expected = {f"PIL.{name}ImagePlugin" for name in ("Png", "Bmp", "Gif", "Tiff", "Jpeg", "WebP", "Ppm")}
+    assert set(out.stdout.split()) == expected
