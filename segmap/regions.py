@@ -146,14 +146,20 @@ class Partition:
 def merge_small_regions(partition, cell_counts, pairs, counts, min_cells):
     """Merge regions below ``min_cells`` into the neighbour with the longest shared border.
 
-    Smallest first; a small region with no neighbour is dropped. Basin
-    ``cell_counts`` and the basin adjacency ``pairs``/``counts`` are at map
-    resolution.
+    Smallest first; a small region with no neighbour is dropped, and so is a
+    region with no cell at all whatever ``min_cells`` (its safe working cells
+    lie over thin free space between thin obstacles, which the fill leaves
+    out as slivers). Basin ``cell_counts`` and the basin adjacency
+    ``pairs``/``counts`` are at map resolution.
     """
-    if min_cells <= 0 or cell_counts.size == 0:
+    if cell_counts.size == 0:
         return partition
     roots = partition.roots()
     size = np.bincount(roots, weights=cell_counts, minlength=roots.shape[0])
+    alive = np.unique(roots)
+    partition.dropped[alive[size[alive] == 0]] = True
+    if min_cells <= 0:
+        return partition
     border = {int(r): {} for r in np.unique(roots)}
     for a, b, n in zip(roots[pairs[:, 0]].tolist(), roots[pairs[:, 1]].tolist(), counts.tolist()):
         if a != b:

@@ -10,6 +10,7 @@ from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import load_map
 from segmap.kernels.labels import distance_to_false
 from segmap.params import Params
+from segmap.regions import Partition, merge_small_regions
 
 from conftest import shared_path
 
@@ -87,3 +88,20 @@ def test_freiburg101_regions_stop_at_the_outer_wall():
     assert scores["with"]["maoris_mcc"] > scores["without"]["maoris_mcc"] + 0.15
     assert scores["with"]["bormann_recall"] == pytest.approx(scores["without"]["bormann_recall"],
                                                              abs=0.005)
+
+
+def test_a_region_left_without_cells_is_dropped_even_with_no_minimum_area():
+    # basin 1's safe cells lay over slivers, so the fill gave it no cell
+    partition = Partition(3)
+    pairs, counts = np.array([[0, 2]]), np.array([4])
+    merge_small_regions(partition, np.array([50.0, 0.0, 20.0]), pairs, counts, 0.0)
+    assert partition.dropped.tolist() == [False, True, False]
+    assert len(set(partition.roots().tolist())) == 3   # nothing merged
+
+
+def test_lab_c_without_a_minimum_area_keeps_only_regions_with_cells():
+    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", "lab_c_scan.png"),
+                    resolution=0.05, free_above=250)
+    result = segment(grid, Params(min_region_area=0.0))
+    assert result.n_regions > 0
+    assert all(region.n_cells > 0 for region in result.regions)
