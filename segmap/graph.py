@@ -10,12 +10,16 @@ style. Two graphs are involved:
   which is what a user sees and what ``graph.graphml`` holds.
 
 ``regions.geojson`` gives each region's outline in world metres.
+
+networkx is imported only by :func:`topological_graph`: ``graph.graphml`` is
+written from :func:`region_graph_parts` without it, since importing networkx
+costs about 65 ms of every ``segmap segment`` run.
 """
 
 import io
 import json
+from xml.etree.ElementTree import Element, ElementTree
 
-import networkx as nx
 import numpy as np
 
 #: Node attributes of the region graph, with their GraphML types.
@@ -115,18 +119,45 @@ def topological_graph(segmentation, planner=None):
         :meth:`segmap.paths.Planner.region_edge_path`). Graph attributes:
         ``frame_id`` and ``resolution``.
     """
+    import networkx as nx
+
+    attributes, nodes, edges = region_graph_parts(segmentation, planner)
+    graph = nx.Graph(**attributes)
+    for node, data in nodes:
+        graph.add_node(node, **data)
+    for a, b, data in edges:
+        graph.add_edge(a, b, **data)
+    return graph
+
+
+def region_graph_parts(segmentation, planner=None):
+    """The region graph of :func:`topological_graph` as plain values.
+
+    Parameters
+    ----------
+    segmentation : Segmentation
+    planner : segmap.paths.Planner, optional
+        Built from ``segmentation`` when not given.
+
+    Returns
+    -------
+    attributes : dict
+        The graph attributes, ``frame_id`` and ``resolution``.
+    nodes : list of (int, dict)
+        Region id and node attributes, in region order.
+    edges : list of (int, int, dict)
+        ``(a, b, edge attributes)`` with ``a < b``, sorted.
+    """
     if planner is None:
         from .paths import Planner
         planner = Planner.from_segmentation(segmentation)
     grid = segmentation.grid
-    graph = nx.Graph(frame_id="map", resolution=float(grid.resolution))
-    for region in segmentation.regions:
-        graph.add_node(region.id, **node_attributes(region))
+    nodes = [(region.id, node_attributes(region)) for region in segmentation.regions]
+    edges = []
     for crossing in planner.region_crossings():
         path = planner.region_edge_path(crossing["a"], crossing["b"])
-        graph.add_edge(crossing["a"], crossing["b"],
-                       **edge_attributes(crossing, path, grid))
-    return graph
+        edges.append((crossing["a"], crossing["b"], edge_attributes(crossing, path, grid)))
+    return {"frame_id": "map", "resolution": float(grid.resolution)}, nodes, edges
 
 
 def node_attributes(region):
@@ -156,22 +187,116 @@ def graphml_bytes(graph):
     ``networkx.read_graphml(path, node_type=int)`` gives back an equal graph
     (without ``node_type`` the node keys come back as strings, the
     attributes unchanged).
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        A region graph, as :func:`topological_graph` returns.
+
+    Returns
+    -------
+    bytes
+        The same bytes as :func:`region_graphml_bytes` of its parts.
     """
+    return _graphml(graph.graph, graph.nodes(data=True), graph.edges(data=True))
+
+
+def region_graphml_bytes(attributes, nodes, edges):
+    """``graph.graphml`` from the parts :func:`region_graph_parts` returns.
+
+    The document is the one ``networkx.write_graphml(graph, encoding="utf-8",
+    prettyprint=True, named_key_ids=True)`` writes with Python's own XML
+    writer (networkx uses lxml instead when it is installed, which indents
+    differently), so the bytes depend on neither networkx nor lxml.
+
+    Parameters
+    ----------
+    attributes : dict
+    nodes : list of (int, dict)
+    edges : list of (int, int, dict)
+
+    Returns
+    -------
+    bytes
+    """
+    return _graphml(attributes, nodes, _in_graph_order(nodes, edges))
+
+
+#: GraphML type of each Python type, as networkx declares them.
+_GRAPHML_TYPES = {str: "string", int: "long", float: "double", bool: "boolean"}
+_GRAPHML_ROOT = {
+    "xmlns": "http://graphml.graphdrawing.org/xmlns",
+    "xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
+    "xsi:schemaLocation": "http://graphml.graphdrawing.org/xmlns "
+                          "http://graphml.graphdrawing.org/xmlns/1.0/graphml.xsd",
+}
+
+
+def _in_graph_order(nodes, edges):
+    # The order in which a networkx graph that got these nodes and then these
+    # edges lists its edges: by the first end's node order, each end's
+    # neighbours in the order their edges came.
+    adjacency = {node: {} for node, _ in nodes}
+    for a, b, data in edges:
+        adjacency.setdefault(a, {})[b] = data
+        adjacency.setdefault(b, {})[a] = data
+    ordered, done = [], set()
+    for node, neighbours in adjacency.items():
+        ordered.extend((node, other, data) for other, data in neighbours.items() if other not in done)
+        done.add(node)
+    return ordered
+
+
+def _graphml(attributes, nodes, edges):
+    # Builds the tree in the order networkx's GraphMLWriter does: every
+    # attribute value is first made a plain int or float (GraphML declares one
+    # type per attribute), a key is inserted at the top when first used, and
+    # the data elements come after the nodes and edges are placed.
+    root = Element("graphml", _GRAPHML_ROOT)
+    graph = Element("graph", edgedefault="undirected")
+    pending = [(graph, "graph", dict(attributes))]
+    for node, data in nodes:
+        element = Element("node", id=str(node))
+        graph.append(element)
+        pending.append((element, "node", {name: kind(data[name]) for name, kind in NODE_ATTRIBUTES}))
+    for a, b, data in edges:
+        element = Element("edge", source=str(a), target=str(b))
+        graph.append(element)
+        pending.append((element, "edge", {name: kind(data[name]) for name, kind in EDGE_ATTRIBUTES}))
+    keys = set()
+    for element, scope, data in pending:
+        for name, value in data.items():
+            if type(value) not in _GRAPHML_TYPES:
+                raise TypeError(f"GraphML does not support type {type(value)} as data values.")
+            kind = _GRAPHML_TYPES[type(value)]
+            if (name, kind, scope) not in keys:
+                keys.add((name, kind, scope))
+                root.insert(0, Element("key", {"id": name, "for": scope, "attr.name": name,
+                                               "attr.type": kind}))
+            item = Element("data", key=name)
+            item.text = str(value)
+            element.append(item)
+    root.append(graph)
+    _indent(root)
     buffer = io.BytesIO()
-    nx.write_graphml(_typed_copy(graph), buffer, encoding="utf-8", prettyprint=True,
-                     named_key_ids=True)
+    ElementTree(root).write(buffer, encoding="utf-8", xml_declaration=True)
     return buffer.getvalue()
 
 
-def _typed_copy(graph):
-    # GraphML declares one type per attribute: make every value a plain
-    # Python int or float so networkx declares "long"/"double" consistently.
-    typed = nx.Graph(**graph.graph)
-    for node, data in graph.nodes(data=True):
-        typed.add_node(node, **{name: kind(data[name]) for name, kind in NODE_ATTRIBUTES})
-    for u, v, data in graph.edges(data=True):
-        typed.add_edge(u, v, **{name: kind(data[name]) for name, kind in EDGE_ATTRIBUTES})
-    return typed
+def _indent(element, level=0):
+    # networkx's pretty-printer: two spaces a level, in place.
+    pad = "\n" + level * "  "
+    if len(element):
+        if not element.text or not element.text.strip():
+            element.text = pad + "  "
+        if not element.tail or not element.tail.strip():
+            element.tail = pad
+        for child in element:
+            _indent(child, level + 1)
+        if not child.tail or not child.tail.strip():
+            child.tail = pad
+    elif level and (not element.tail or not element.tail.strip()):
+        element.tail = pad
 
 
 # -- regions.geojson ------------------------------------------------------------

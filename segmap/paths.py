@@ -30,13 +30,14 @@ the stretch it replaces. Neither changes the regions a route visits.
 """
 
 import hashlib
+import heapq
 import io
+import itertools
 import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 
 from .errors import SegmapError
@@ -131,6 +132,18 @@ class Planner:
     next_cell, steps, basin_of_cell, basin_mode : ndarray
         The mean-shift's successors, steps to the mode, basin per working
         cell and mode per basin (see :class:`segmap.meanshift.MeanShift`).
+
+    Attributes
+    ----------
+    basin_region : dict
+        The basin graph's nodes, in increasing basin order: live basin ->
+        its region id.
+    basin_adjacency : dict
+        The basin graph's edges: ``basin_adjacency[a][b]`` (and ``[b][a]``,
+        the same dict) holds ``index`` (into ``basin_borders``), ``length``
+        (metres of the edge path) and ``clearance`` (its length over its
+        least clearance, the route cost of that name). Neighbours are in the
+        order their edges were added, which decides ties between walks.
     """
 
     def __init__(self, grid, passable, distance_m, basin_labels, region_of_basin, representative,
@@ -213,7 +226,7 @@ class Planner:
         self.chain_length, self.chain_lowest = chain_measures(
             self.next_cell, self.steps, self.pose_rows, self.pose_cols,
             self.passable, self.distance_m, self.working_shape[1], float(self.factor))
-        self.basin_graph = self._basin_graph()
+        self.basin_region, self.basin_adjacency = self._basin_graph()
         self._crossings = None
         self._edge_paths = {}
 
@@ -274,15 +287,17 @@ class Planner:
         return length, lowest
 
     def _basin_graph(self):
+        # Plain dicts rather than a networkx graph: a planner is built on
+        # every `segmap segment` run, and importing networkx costs ~65 ms of it.
         resolution = self.grid.resolution
-        graph = nx.Graph()
-        for basin in np.flatnonzero(self.alive).tolist():
-            graph.add_node(basin, region=int(self.region_of_basin[basin]))
+        region = {basin: int(self.region_of_basin[basin])
+                  for basin in np.flatnonzero(self.alive).tolist()}
+        adjacency = {basin: {} for basin in region}
         # Only free cells can be crossed: clutter labelled with a region is not.
         borders = border_pairs(np.where(self.passable, self.live_labels, -1), self.distance_m)
         if borders["a"].size == 0:
             self.basin_borders = borders
-            return graph
+            return region, adjacency
         len_a, low_a = self._ascent_measures(borders["cell_a"])
         len_b, low_b = self._ascent_measures(borders["cell_b"])
         width = self.grid.shape[1]
@@ -293,10 +308,11 @@ class Planner:
         usable = np.isfinite(length_m)
         cost = length_m / np.maximum(lowest, resolution)
         for k in np.flatnonzero(usable).tolist():
-            graph.add_edge(int(borders["a"][k]), int(borders["b"][k]), index=k,
-                           length=float(length_m[k]), clearance=float(cost[k]))
+            a, b = int(borders["a"][k]), int(borders["b"][k])
+            adjacency[a][b] = adjacency[b][a] = {"index": k, "length": float(length_m[k]),
+                                                 "clearance": float(cost[k])}
         self.basin_borders = borders
-        return graph
+        return region, adjacency
 
     # -- building paths ----------------------------------------------------------
     def _ascent(self, cell):
@@ -347,7 +363,7 @@ class Planner:
 
     def _crossing_cell(self, basin, other):
         # (cell in ``basin``, cell in ``other``) of the best border crossing.
-        k = self.basin_graph.edges[basin, other]["index"]
+        k = self.basin_adjacency[basin][other]["index"]
         a, ca, cb = self.basin_borders["a"][k], self.basin_borders["cell_a"][k], \
             self.basin_borders["cell_b"][k]
         return (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
@@ -475,9 +491,8 @@ class Planner:
         if cost not in COSTS:
             raise SegmapError(f"cost must be one of {', '.join(COSTS)}, got {cost!r}")
         low, high = sorted((int(source), int(target)))
-        try:
-            walk = nx.dijkstra_path(self.basin_graph, low, high, weight=cost)
-        except nx.NetworkXNoPath:
+        walk = shortest_walk(self.basin_adjacency, low, high, cost)
+        if walk is None:
             return None
         return walk if low == source else walk[::-1]
 
@@ -569,9 +584,8 @@ class Planner:
 
     def _edge_length(self, index):
         a, b = int(self.basin_borders["a"][index]), int(self.basin_borders["b"][index])
-        if not self.basin_graph.has_edge(a, b):
-            return np.inf
-        return self.basin_graph.edges[a, b]["length"]
+        edge = self.basin_adjacency.get(a, {}).get(b)
+        return np.inf if edge is None else edge["length"]
 
     def region_edge_path(self, region_a, region_b, through_modes=False):
         """The path of a region edge: centre of ``region_a`` -> passage -> centre of ``region_b``.
@@ -606,14 +620,15 @@ class Planner:
         return self._finish(rows, cols, basins)
 
     def _walk_inside(self, region, source, target):
-        members = [b for b in self.basin_graph.nodes if self.basin_graph.nodes[b]["region"] == region]
         low, high = sorted((source, target))
-        try:
-            walk = nx.dijkstra_path(self.basin_graph.subgraph(members), low, high, weight="length")
-        except nx.NetworkXNoPath:
+        walk = shortest_walk(self.basin_adjacency, low, high, "length",
+                             within=lambda basin: self.basin_region[basin] == region)
+        if walk is None:
             # A region whose basins touch only through clutter: go round by
             # the neighbouring basins.
-            walk = nx.dijkstra_path(self.basin_graph, low, high, weight="length")
+            walk = shortest_walk(self.basin_adjacency, low, high, "length")
+        if walk is None:
+            raise SegmapError(f"internal: basins {low} and {high} of region {region} do not connect")
         return walk if low == source else walk[::-1]
 
     # -- query checks ----------------------------------------------------------------
@@ -636,6 +651,62 @@ class Planner:
                 or self.descent_basin[row * self.grid.shape[1] + col] < 0:
             raise SegmapError(f"{name} ({row}, {col}) is not in free space that a region reaches")
         return row * self.grid.shape[1] + col
+
+
+def shortest_walk(adjacency, source, target, weight, within=None):
+    """The cheapest walk from ``source`` to ``target`` (Dijkstra's algorithm).
+
+    It is the walk ``networkx.dijkstra_path`` returns on the same graph (on
+    its subgraph induced by ``within``), ties included: the fringe is
+    ordered by cost, then by the order nodes were reached, and neighbours
+    are visited in the order of ``adjacency``.
+
+    Parameters
+    ----------
+    adjacency : dict
+        ``adjacency[u][v]`` is the attribute dict of edge ``(u, v)``; both
+        directions are present.
+    source, target : hashable
+        Nodes of ``adjacency``.
+    weight : str
+        The edge attribute to minimise (non-negative).
+    within : callable, optional
+        ``within(node)`` is true for the nodes the walk may pass through.
+
+    Returns
+    -------
+    list or None
+        The nodes from ``source`` to ``target``, or None when no walk
+        connects them.
+    """
+    if source == target:
+        return [source]
+    settled = set()
+    best = {source: 0}
+    previous = {}
+    order = itertools.count()
+    fringe = [(0, next(order), source)]
+    while fringe:
+        cost, _, node = heapq.heappop(fringe)
+        if node in settled:
+            continue
+        settled.add(node)
+        if node == target:
+            break
+        for neighbour, edge in adjacency[node].items():
+            if neighbour in settled or (within is not None and not within(neighbour)):
+                continue
+            through = cost + edge[weight]
+            if neighbour not in best or through < best[neighbour]:
+                best[neighbour] = through
+                previous[neighbour] = node
+                heapq.heappush(fringe, (through, next(order), neighbour))
+    if target not in settled:
+        return None
+    walk = [target]
+    while walk[-1] in previous:
+        walk.append(previous[walk[-1]])
+    return walk[::-1]
 
 
 def _xy(point):

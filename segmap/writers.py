@@ -277,11 +277,11 @@ def render_outputs(segmentation, include_timings=True):
     }
     # The graph, the region outlines, the edge paths and what `segmap path
     # --segmentation` reloads all come from one planner, built once here.
-    from .graph import geojson_bytes, graphml_bytes, topological_graph
+    from .graph import geojson_bytes, region_graph_parts, region_graphml_bytes
     from .paths import Planner, paths_json_bytes, routing_npz_bytes
 
     planner = Planner.from_segmentation(segmentation)
-    files["graph.graphml"] = graphml_bytes(topological_graph(segmentation, planner))
+    files["graph.graphml"] = region_graphml_bytes(*region_graph_parts(segmentation, planner))
     files["regions.geojson"] = geojson_bytes(segmentation)
     files["paths.json"] = paths_json_bytes(segmentation, planner)
     files["routing.npz"] = routing_npz_bytes(segmentation)
