@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
-from .kernels.labels import distance_to_false
+from .kernels.labels import distance_to_false, out_of_reach
 
 
 def cell_corners(mask, offset=(0, 0)):
@@ -96,11 +96,11 @@ def thin_parts(mask, distance, radius, min_cells):
     ndarray of bool, shape (H, W)
     """
     reach = int(np.floor(radius))
-    offsets = np.arange(-reach, reach + 1) ** 2
-    disc = np.add.outer(offsets, offsets) <= radius * radius
-    # A dilation by a small footprint is cheaper than the distance transform
-    # that opening() uses, which matters on whole maps.
-    thin = mask & ~ndimage.binary_dilation(distance > radius, disc)
+    rows, cols = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+    length = rows ** 2 + cols ** 2
+    order = np.argsort(length, axis=None, kind="stable")
+    offsets = np.c_[rows.ravel()[order], cols.ravel()[order]][length.ravel()[order] <= radius * radius]
+    thin = out_of_reach(distance, float(radius), offsets.astype(np.int64)) & mask
     pieces, count = ndimage.label(thin, np.ones((3, 3), dtype=bool))
     if count == 0:
         return thin

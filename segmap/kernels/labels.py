@@ -214,3 +214,31 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
                     tail += 1
         step += 1
     return peaks
+
+
+@njit(cache=True, parallel=True)
+def out_of_reach(distance, radius, offsets):
+    """Cells that a disc of ``radius`` inside the mask cannot cover: what an opening takes away.
+
+    ``distance`` is :func:`distance_to_false` of the mask. A mask cell is
+    covered when some cell farther than ``radius`` from the outside (a centre
+    the disc fits at) lies within ``radius`` of it; ``offsets`` (k x 2, rows
+    and columns) are the disc's offsets, nearest first, so a covered cell
+    stops at the first centre found.
+    """
+    height, width = distance.shape
+    out = np.zeros((height, width), dtype=np.bool_)
+    for r in prange(height):
+        for c in range(width):
+            d = distance[r, c]
+            if d <= 0.0 or d > radius:
+                continue
+            covered = False
+            for k in range(offsets.shape[0]):
+                rr = r + offsets[k, 0]
+                cc = c + offsets[k, 1]
+                if 0 <= rr < height and 0 <= cc < width and distance[rr, cc] > radius:
+                    covered = True
+                    break
+            out[r, c] = not covered
+    return out
