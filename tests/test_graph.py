@@ -214,3 +214,48 @@ def test_geojson_has_holes_and_follows_the_map_frame(yaw):
     xs, ys = grid.cell_to_world(rows[pick], cols[pick])
     for x, y, r, c in zip(xs, ys, rows[pick], cols[pick]):
         assert geometries[int(segmentation.labels[r, c])].contains(Point(x, y))
+
+
+def _border_pairs_on_slices(labels, distance):
+    """border_pairs written plainly: every 8-neighbour pair from 2-D slices, then a
+    Python dict per pair (the clearest crossing, ties side-by-side first, then
+    lowest cells; the set of cells of either label touching the other)."""
+    height, width = labels.shape
+    best, cells = {}, {}
+    for diagonal, (dr, dc) in ((False, (0, 1)), (False, (1, 0)), (True, (1, 1)), (True, (1, -1))):
+        for r in range(height):
+            for c in range(width):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < height and 0 <= cc < width):
+                    continue
+                la, lb = int(labels[r, c]), int(labels[rr, cc])
+                if la == lb or la < 0 or lb < 0:
+                    continue
+                ia, ib = r * width + c, rr * width + cc
+                if la > lb:
+                    la, lb, ia, ib = lb, la, ib, ia
+                clearance = min(distance[r, c], distance[rr, cc])
+                rank = (-clearance, diagonal, ia, ib)
+                if (la, lb) not in best or rank < best[(la, lb)][0]:
+                    best[(la, lb)] = (rank, ia, ib, clearance)
+                cells.setdefault((la, lb), set()).update((ia, ib))
+    pairs = sorted(best)
+    return {"a": np.array([a for a, _ in pairs], dtype=np.int64),
+            "b": np.array([b for _, b in pairs], dtype=np.int64),
+            "cell_a": np.array([best[p][1] for p in pairs], dtype=np.int64),
+            "cell_b": np.array([best[p][2] for p in pairs], dtype=np.int64),
+            "clearance": np.array([best[p][3] for p in pairs], dtype=np.float64),
+            "border_cells": np.array([len(cells[p]) for p in pairs], dtype=np.int64)}
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1), (2, 2), (7, 11), (24, 5), (5, 24)])
+def test_border_pairs_match_a_plain_count_on_any_shape(shape):
+    rng = np.random.default_rng(sum(shape))
+    for trial in range(12):
+        labels = rng.integers(-1, 1 + trial % 5, size=shape).astype(np.int32)
+        if trial % 2:   # blocks, so that pairs have long borders
+            labels = np.repeat(np.repeat(labels, 3, axis=0), 3, axis=1)[:shape[0], :shape[1]]
+        distance = rng.integers(0, 3, size=labels.shape).astype(np.float64)
+        found, expected = border_pairs(labels, distance), _border_pairs_on_slices(labels, distance)
+        for key, values in expected.items():
+            assert found[key].dtype == values.dtype and np.array_equal(found[key], values), key
