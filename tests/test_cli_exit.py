@@ -1,6 +1,7 @@
-"""How the ``segmap`` process ends: quickly (its objects frozen out of the
-garbage collector's reach), with its exit code, output and atexit handlers
-intact; and unchanged when the command line is run in-process with arguments."""
+"""How the ``segmap`` process collects garbage and ends: its imports and,
+at the end, its whole heap frozen out of the collector's reach, with its
+exit code, output and atexit handlers intact; and the collector left alone
+when the command line is run in-process with arguments."""
 
 import gc
 import subprocess
@@ -22,7 +23,8 @@ sys.argv = ["segmap"] + sys.argv[1:]
 try:
     main()
 except SystemExit as end:
-    print("frozen", gc.get_freeze_count() > 0, "code", end.code, flush=True)
+    print("frozen", gc.get_freeze_count() > 0, "collecting", gc.isenabled(), "code", end.code,
+          flush=True)
     raise
 """
 
@@ -37,7 +39,7 @@ def test_entry_point_freezes_the_heap_and_keeps_exit_code_output_and_atexit(tmp_
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert lines[0].startswith(f"{SAMPLE}: ") and "regions" in lines[0]
-    assert lines[1:] == ["frozen True code 0", "atexit ran"]
+    assert lines[1:] == ["frozen True collecting True code 0", "atexit ran"]
     assert (tmp_path / "office" / "segmentation.json").is_file()
 
 
@@ -45,7 +47,7 @@ def test_entry_point_error_keeps_its_exit_code_and_one_line(tmp_path):
     done = _entry("segment", tmp_path / "missing.yaml", "-o", tmp_path)
     assert done.returncode == 2
     assert len(done.stderr.strip().splitlines()) == 1 and "segmap: error:" in done.stderr
-    assert done.stdout.splitlines() == ["frozen True code 2", "atexit ran"]
+    assert done.stdout.splitlines() == ["frozen True collecting True code 2", "atexit ran"]
 
 
 def test_python_m_segmap_cli_exit_codes(tmp_path):
@@ -61,4 +63,4 @@ def test_in_process_runs_with_arguments_leave_the_collector_alone():
     before = gc.get_freeze_count()
     result = CliRunner().invoke(main, ["info", str(SAMPLE)], catch_exceptions=False)
     assert result.exit_code == 0, result.output
-    assert gc.get_freeze_count() == before
+    assert gc.get_freeze_count() == before and gc.isenabled()

@@ -53,25 +53,38 @@ class LazyGroup(click.Group):
         return importlib.import_module(f"{__name__}.{name}").command
 
     def main(self, args=None, **kwargs):
-        """Run the command line; as the process's own entry point, end it quickly.
+        """Run the command line; as the process's own entry point, collect less.
 
         Called without ``args`` in standalone mode (the ``segmap`` script and
         ``python -m segmap.cli``), the command reads the process's own
-        arguments and always ends by raising SystemExit. Before the process
-        ends, every object it holds is moved out of the garbage collector's
-        reach (``gc.freeze()``): otherwise the collections that run while the
-        interpreter shuts down traverse numba's and SciPy's objects, some
-        0.2 s of every warm ``segmap segment`` run (0.21 -> 0.04 s on
-        Freiburg101). atexit handlers, flushing and the exit code are as
-        before. Given ``args`` (as click's test runner does), or outside
-        standalone mode, nothing changes.
+        arguments and always ends by raising SystemExit. The cyclic garbage
+        collector then stays off while the subcommand's modules are imported
+        and freezes what they allocated before the subcommand runs: numba's
+        and SciPy's objects live as long as the process, and the collections
+        that kept traversing them during imports and again at shutdown cost
+        about 0.1 s and 0.2 s of every warm ``segmap segment`` run on
+        Freiburg101. The heap is frozen again as the process ends. atexit
+        handlers, flushing and the exit code are as before. Given ``args``
+        (as click's test runner does), or outside standalone mode, the
+        collector is left alone.
         """
         if args is not None or not kwargs.get("standalone_mode", True):
             return super().main(args, **kwargs)
+        self._entry_point = True
+        gc.disable()
         try:
             return super().main(args, **kwargs)
         finally:
+            self._entry_point = False
             gc.freeze()
+            gc.enable()
+
+    def resolve_command(self, ctx, args):
+        resolved = super().resolve_command(ctx, args)
+        if getattr(self, "_entry_point", False):
+            gc.freeze()
+            gc.enable()
+        return resolved
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
