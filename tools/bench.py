@@ -122,7 +122,12 @@ def thread_ratio(grid, repeats=3):
     return times
 
 
-def cli_warm_run(path):
+def cli_warm_run(path, repeats=5):
+    """Seconds of a warm `segmap segment` run with process start, best of ``repeats``.
+
+    A first run warms the numba cache. Best of five rather than three: on a
+    shared two-core machine single runs vary by 0.3 s and more.
+    """
     with tempfile.TemporaryDirectory() as out:
         command = [str(Path(sys.executable).with_name("segmap")), "segment", str(path),
                    "--resolution", "0.05", "--free-above", "250", "-o", out]
@@ -130,7 +135,7 @@ def cli_warm_run(path):
             command += ["-c", str(CONFIG)]
         subprocess.run(command, check=True, capture_output=True)
         samples = []
-        for _ in range(3):
+        for _ in range(repeats):
             t = time.perf_counter()
             subprocess.run(command, check=True, capture_output=True)
             samples.append(time.perf_counter() - t)
@@ -154,7 +159,7 @@ def main():
         print(f"median warm end-to-end: {statistics.median(totals):.3f} s (target <= 0.3 s)")
         print(f"cold first run (compiling, fresh cache), {paths[0].stem}: {cold_time(paths[0]):.2f} s")
         print(f"warm `segmap segment` with process start, {paths[0].stem}: {cli_warm_run(paths[0]):.2f} s "
-              "(target <= 1.5 s)")
+              "(best of 5; target <= 1.5 s)")
         grid = load_map(max(paths, key=lambda p: p.stat().st_size), resolution=0.05, free_above=250)
         times = thread_ratio(grid)
         print(f"mean-shift stage on a benchmark map: 1 thread {times[1]:.3f} s, 2 threads {times[2]:.3f} s, "
