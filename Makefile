@@ -12,12 +12,16 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip $(PIP_QUIET) install --upgrade pip
 
+# An editable install leaves segmap's own modules uncompiled; compiling them once spares
+# every run the work where the environment does not write bytecode (PYTHONDONTWRITEBYTECODE).
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip $(PIP_QUIET) install -e .
+	$(BIN)/python -m compileall -q segmap
 	touch $@
 
 $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip $(PIP_QUIET) install -e '.[test]'
+	$(BIN)/python -m compileall -q segmap
 	touch $@ $(STAMP)
 
 run: $(STAMP)
@@ -27,6 +31,7 @@ test: $(TEST_STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
+	$(BIN)/python -m compileall -q segmap
 	$(BIN)/python tools/bench.py
 	$(foreach script,$(wildcard tools/bench_*.py),$(BIN)/python $(script) &&) true
 
