@@ -73,8 +73,19 @@ def opening(mask, radius):
         return mask
     box = _bounding_box(mask, 1)
     kept = np.zeros(mask.shape, dtype=bool)
-    kept[box] = mask[box] & within(distance_to_false(mask[box]) > radius, radius)
+    inside = mask[box]
+    kept[box] = inside & ~out_of_reach(distance_to_false(inside), float(radius), _disc_offsets(radius))
     return kept
+
+
+def _disc_offsets(radius):
+    """(row, col) offsets of a disc of ``radius`` cells, nearest first (int64, k x 2)."""
+    reach = int(np.floor(radius))
+    rows, cols = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+    length = rows ** 2 + cols ** 2
+    order = np.argsort(length, axis=None, kind="stable")
+    inside = length.ravel()[order] <= radius * radius
+    return np.c_[rows.ravel()[order], cols.ravel()[order]][inside].astype(np.int64)
 
 
 def thin_parts(mask, distance, radius, min_cells):
@@ -95,12 +106,7 @@ def thin_parts(mask, distance, radius, min_cells):
     -------
     ndarray of bool, shape (H, W)
     """
-    reach = int(np.floor(radius))
-    rows, cols = np.mgrid[-reach:reach + 1, -reach:reach + 1]
-    length = rows ** 2 + cols ** 2
-    order = np.argsort(length, axis=None, kind="stable")
-    offsets = np.c_[rows.ravel()[order], cols.ravel()[order]][length.ravel()[order] <= radius * radius]
-    thin = out_of_reach(distance, float(radius), offsets.astype(np.int64)) & mask
+    thin = out_of_reach(distance, float(radius), _disc_offsets(radius)) & mask
     pieces, count = ndimage.label(thin, np.ones((3, 3), dtype=bool))
     if count == 0:
         return thin

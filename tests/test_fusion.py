@@ -141,3 +141,59 @@ def test_the_corridor_ring_of_nlb_is_not_cut_by_the_test():
     grid, _ = _benchmark("NLB")
     with_test, without = segment(grid, Params()), segment(grid, NO_CONVEXITY)
     assert np.mean(with_test.labels != without.labels) < 0.01
+
+
+def _reference_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
+    """One breadth-first wave over all labels at once, in plain Python."""
+    height, width = labels.shape
+    owner = {}
+    level = []
+    for i, b, s in zip(seeds.tolist(), seed_border.tolist(), seed_side.tolist()):
+        if i not in owner:
+            owner[i] = (b, s)
+            level.append(i)
+    peaks = np.full((n_borders, 2), -np.inf)
+    for step in range(max_steps + 1):
+        following = []
+        for i in level:
+            r, c = divmod(i, width)
+            b, s = owner[i]
+            peaks[b, s] = max(peaks[b, s], distance[r, c])
+            if step == max_steps:
+                continue
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    rr, cc = r + dr, c + dc
+                    j = rr * width + cc
+                    if 0 <= rr < height and 0 <= cc < width and j not in owner \
+                            and labels[rr, cc] == labels[r, c]:
+                        owner[j] = (b, s)
+                        following.append(j)
+        level = following
+    return peaks
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_near_border_peaks_is_one_wave_over_all_labels_on_any_number_of_threads(seed):
+    import numba
+    from scipy import ndimage
+
+    from segmap.kernels.labels import border_cells, near_border_peaks
+
+    rng = np.random.default_rng(seed)
+    labels = ndimage.median_filter(rng.integers(-1, 6, (40, 55)), size=5).astype(np.int32)
+    distance = rng.random(labels.shape) * 5  # which border a cell joins shows in the peaks
+    cells, others = border_cells(labels)
+    own = labels.ravel()[cells].astype(np.int64)
+    lo, hi = np.minimum(own, others), np.maximum(own, others)
+    _, border = np.unique(lo * 100 + hi, return_inverse=True)
+    side = (own != lo).astype(np.int64)
+    args = (labels, distance, cells, border.astype(np.int64), side, int(border.max()) + 1, 7)
+    expected = _reference_border_peaks(*args)
+    threads = numba.get_num_threads()
+    try:
+        for n in sorted({1, threads}):
+            numba.set_num_threads(n)
+            assert np.array_equal(near_border_peaks(*args), expected)
+    finally:
+        numba.set_num_threads(threads)

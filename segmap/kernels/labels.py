@@ -155,7 +155,7 @@ def border_cells(labels):
     return cells, others
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
     """Largest distance within ``max_steps`` cells of each border, on each of its sides.
 
@@ -165,6 +165,11 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     space gets just behind a border: about as wide as the border itself along
     a corridor, much wider behind a doorway.
 
+    Since a wave never leaves its label, the labels' waves are independent
+    and run in parallel, each in its own stretch of one queue; within a label
+    the cells are reached in the order a single wave over all labels reaches
+    them, so ties go the same way on any number of threads.
+
     Returns
     -------
     peaks : ndarray of float64, shape (n_borders, 2)
@@ -172,47 +177,72 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     """
     height, width = labels.shape
     n = height * width
+    flat = labels.ravel()
+    n_labels = 0
+    for i in range(n):
+        if flat[i] + 1 > n_labels:
+            n_labels = flat[i] + 1
+    # each label's stretch of the queue holds at most its own cells
+    cell_start = np.zeros(n_labels + 1, dtype=np.int64)
+    for i in range(n):
+        if flat[i] >= 0:
+            cell_start[flat[i] + 1] += 1
+    seed_start = np.zeros(n_labels + 1, dtype=np.int64)
+    for k in range(seeds.shape[0]):
+        seed_start[flat[seeds[k]] + 1] += 1
+    for label in range(n_labels):
+        cell_start[label + 1] += cell_start[label]
+        seed_start[label + 1] += seed_start[label]
+    # seeds grouped by label, in their given order within each
+    by_label = np.empty(seeds.shape[0], dtype=np.int64)
+    fill = seed_start[:-1].copy()
+    for k in range(seeds.shape[0]):
+        label = flat[seeds[k]]
+        by_label[fill[label]] = k
+        fill[label] += 1
     # owner = 2 * border + side, or -1; int32 keeps the wave's memory traffic down
     owner = np.full(n, -1, dtype=np.int32)
     queue = np.empty(n, dtype=np.int32)
     peaks = np.full((n_borders, 2), -np.inf)
-    tail = 0
-    for k in range(seeds.shape[0]):
-        i = seeds[k]
-        if owner[i] < 0:
-            owner[i] = 2 * seed_border[k] + seed_side[k]
-            queue[tail] = i
-            tail += 1
-    head = 0
-    step = 0
-    while head < tail:
-        level_end = tail
-        while head < level_end:
-            i = queue[head]
-            head += 1
-            r = i // width
-            c = i - r * width
-            tag = owner[i]
-            border = tag // 2
-            side = tag - 2 * border
-            if distance[r, c] > peaks[border, side]:
-                peaks[border, side] = distance[r, c]
-            if step >= max_steps:
-                continue
-            own = labels[r, c]
-            for dr in range(-1, 2):
-                for dc in range(-1, 2):
-                    rr = r + dr
-                    cc = c + dc
-                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                        continue
-                    j = rr * width + cc
-                    if owner[j] >= 0 or labels[rr, cc] != own:
-                        continue
-                    owner[j] = tag
-                    queue[tail] = j
-                    tail += 1
-        step += 1
+    for label in prange(n_labels):
+        tail = cell_start[label]
+        for s in range(seed_start[label], seed_start[label + 1]):
+            k = by_label[s]
+            i = seeds[k]
+            if owner[i] < 0:
+                owner[i] = 2 * seed_border[k] + seed_side[k]
+                queue[tail] = i
+                tail += 1
+        head = cell_start[label]
+        step = 0
+        while head < tail:
+            level_end = tail
+            while head < level_end:
+                i = queue[head]
+                head += 1
+                r = i // width
+                c = i - r * width
+                tag = owner[i]
+                border = tag // 2
+                side = tag - 2 * border
+                if distance[r, c] > peaks[border, side]:
+                    peaks[border, side] = distance[r, c]
+                if step >= max_steps:
+                    continue
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        rr = r + dr
+                        cc = c + dc
+                        if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                            continue
+                        j = rr * width + cc
+                        # the label first: another label's cells belong to another thread
+                        if labels[rr, cc] != label or owner[j] >= 0:
+                            continue
+                        owner[j] = tag
+                        queue[tail] = j
+                        tail += 1
+            step += 1
     return peaks
 
 
