@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from .grid import OCCUPIED, UNKNOWN
-from .kernels.labels import distance_to_false, label_maxima
+from .kernels.labels import distance_to_false
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
@@ -101,10 +101,20 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     small = sizes <= max_cells
     small[0] = False
     if max_elongation is not None:
-        inside = distance_to_false(np.ascontiguousarray(mask))
-        radius = label_maxima(inside, labels.astype(np.int32), count)
-        radius[0] = 1.0
-        small &= sizes <= max_elongation * np.pi * np.maximum(radius, 0.5) ** 2
+        # Every cell is at least 1 from the outside, so a component of at most
+        # max_elongation unit discs is compact whatever its shape; only the
+        # others need their inscribed disc, each measured in its own box (the
+        # same value as over the whole mask, since components do not touch).
+        doubtful = np.flatnonzero(small & (sizes > max_elongation * np.pi))
+        if doubtful.size:
+            boxes = ndimage.find_objects(labels)
+            height, width = mask.shape
+            for k in doubtful.tolist():
+                rows, cols = boxes[k - 1]
+                box = (slice(max(rows.start - 1, 0), min(rows.stop + 1, height)),
+                       slice(max(cols.start - 1, 0), min(cols.stop + 1, width)))
+                radius = distance_to_false(np.ascontiguousarray(labels[box] == k)).max()
+                small[k] = sizes[k] <= max_elongation * np.pi * max(radius, 0.5) ** 2
     return mask & ~small[labels]
 
 

@@ -196,3 +196,42 @@ def test_wall_pieces_between_doors_keep_separating_rooms():
         cells[r0:r1, 119:122] = OCCUPIED
     result = segment(OccupancyGrid(cells, 0.05), Params())
     assert result.labels[60, 60] != result.labels[60, 180]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_distance_to_false_is_the_exact_distance_with_the_edge_as_an_obstacle(seed):
+    import numba
+    from scipy import ndimage
+
+    from segmap.kernels.labels import distance_to_false
+
+    rng = np.random.default_rng(seed)
+    threads = numba.get_num_threads()
+    try:
+        for shape in [(1, 1), (1, 70), (70, 1), (37, 130), (129, 65)]:
+            mask = rng.random(shape) < rng.uniform(0.3, 0.98)
+            expected = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+            for n in sorted({1, threads}):
+                numba.set_num_threads(n)
+                assert np.allclose(distance_to_false(mask), expected, rtol=0, atol=1e-12)
+    finally:
+        numba.set_num_threads(threads)
+
+
+@pytest.mark.parametrize("max_cells, max_elongation", [(40, 2.0), (400, 8.0), (30, None)])
+def test_remove_small_components_keeps_large_and_elongated_ones(max_cells, max_elongation):
+    from scipy import ndimage
+
+    from segmap.clearance import remove_small_components
+
+    rng = np.random.default_rng(5)
+    mask = ndimage.binary_opening(rng.random((120, 150)) < 0.45)
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    kept = remove_small_components(mask, max_cells, max_elongation)
+    for k in range(1, count + 1):
+        piece = labels == k
+        size = int(piece.sum())
+        radius = ndimage.distance_transform_edt(np.pad(piece, 1))[1:-1, 1:-1].max()
+        compact = max_elongation is None or size <= max_elongation * np.pi * max(radius, 0.5) ** 2
+        assert kept[piece].all() == (not (size <= max_cells and compact))
+        assert kept[piece].all() or not kept[piece].any()

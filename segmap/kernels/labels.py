@@ -39,32 +39,42 @@ def distance_to_false(mask):
     distance to the edge of the grid plus one cell.
     """
     height, width = mask.shape
-    # Pad by one False cell on every side: the border is an obstacle.
-    h2 = height + 2
+    # Along the columns a binary image needs no lower envelope: the distance
+    # to the nearest False cell above and below, swept row by row over a
+    # block of columns at a time, which reads the image in memory order.
+    column = np.empty((height, width))
+    block = 64
+    for b in prange((width + block - 1) // block):
+        c0 = b * block
+        c1 = min(c0 + block, width)
+        for c in range(c0, c1):
+            column[0, c] = 1.0 if mask[0, c] else 0.0
+        for r in range(1, height):
+            for c in range(c0, c1):
+                column[r, c] = column[r - 1, c] + 1.0 if mask[r, c] else 0.0
+        for c in range(c0, c1):
+            if column[height - 1, c] > 1.0:
+                column[height - 1, c] = 1.0
+        for r in range(height - 2, -1, -1):
+            for c in range(c0, c1):
+                if column[r + 1, c] + 1.0 < column[r, c]:
+                    column[r, c] = column[r + 1, c] + 1.0
+    # Along the rows, the lower envelope of the squared column distances
+    # (Felzenszwalb & Huttenlocher, 2012), with a False cell beyond each end.
     w2 = width + 2
-    sq = np.empty((h2, w2))
-    for c in prange(w2):
-        f = np.empty(h2)
-        out = np.empty(h2)
-        v = np.empty(h2, dtype=np.int64)
-        z = np.empty(h2 + 1)
-        for r in range(h2):
-            inside = 0 < r < h2 - 1 and 0 < c < w2 - 1 and mask[r - 1, c - 1]
-            f[r] = _INF if inside else 0.0
-        _lower_envelope(f, h2, out, v, z)
-        for r in range(h2):
-            sq[r, c] = out[r]
     dist = np.empty((height, width))
-    for r in prange(1, h2 - 1):
+    for r in prange(height):
         f = np.empty(w2)
         out = np.empty(w2)
         v = np.empty(w2, dtype=np.int64)
         z = np.empty(w2 + 1)
-        for c in range(w2):
-            f[c] = sq[r, c]
+        f[0] = 0.0
+        f[w2 - 1] = 0.0
+        for c in range(width):
+            f[c + 1] = column[r, c] * column[r, c]
         _lower_envelope(f, w2, out, v, z)
-        for c in range(1, w2 - 1):
-            dist[r - 1, c - 1] = np.sqrt(out[c])
+        for c in range(width):
+            dist[r, c] = np.sqrt(out[c + 1])
     return dist
 
 
