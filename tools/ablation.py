@@ -24,6 +24,7 @@ VARIANTS = [
     ("without fusion", {"fusion_ratio": None}),
     ("fusion without the convexity test", {"convex_fusion_below": None}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
+    ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
     ("clutter not labelled", {"label_clutter": False}),
     ("clutter of any shape (no compactness test)", {"clutter_elongation": None}),
@@ -34,7 +35,8 @@ VARIANTS = [
     ("no minimum region area", {"min_region_area": 0.0}),
     ("the seed method: all of the above off", {"fusion_ratio": None, "clutter_area": 0.0,
                                                "fill_order": "geodesic", "min_region_area": 0.0,
-                                               "label_furniture": False, "stem_ratio": None}),
+                                               "label_furniture": False, "stem_ratio": None,
+                                               "sliver_width": None}),
     ("configs/paper.yaml (the paper's parameters, safe cells only)", ROOT / "configs" / "paper.yaml"),
 ]
 
