@@ -139,9 +139,13 @@ def topological_graph(segmentation, planner=None):
         :meth:`segmap.paths.Planner.region_edge_path`). Graph attributes:
         ``frame_id`` and ``resolution``.
     """
+    return graph_from_parts(*region_graph_parts(segmentation, planner))
+
+
+def graph_from_parts(attributes, nodes, edges):
+    """A networkx graph from :func:`region_graph_parts`' graph attributes, nodes and edges."""
     import networkx as nx
 
-    attributes, nodes, edges = region_graph_parts(segmentation, planner)
     graph = nx.Graph(**attributes)
     for node, data in nodes:
         graph.add_node(node, **data)

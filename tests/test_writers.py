@@ -13,7 +13,8 @@ from PIL import Image
 
 from conftest import REPO
 from segmap.api import segment
-from segmap.graph import graphml_bytes, region_graph_parts, region_graphml_bytes, topological_graph
+from segmap.graph import (graph_from_parts, graphml_bytes, region_graph_parts, region_graphml_bytes,
+                          topological_graph)
 from segmap.grid import FREE, OCCUPIED, UNKNOWN
 from segmap.io import load_map
 from segmap.paths import Planner, shortest_walk
@@ -94,15 +95,6 @@ def _networkx_graphml(graph):
     return buffer.getvalue()
 
 
-def _parts_graph(attributes, nodes, edges):
-    graph = nx.Graph(**attributes)
-    for node, data in nodes:
-        graph.add_node(node, **data)
-    for a, b, data in edges:
-        graph.add_edge(a, b, **data)
-    return graph
-
-
 def _node(k):
     return {"id": k, "x": 0.5 * k, "y": -1.25, "area_m2": 3.0 + k, "max_clearance_m": 0.1, "n_cells": 7 * k}
 
@@ -124,7 +116,7 @@ def test_region_graphml_is_what_networkx_writes(nodes, pairs):
     nodes = [(k, _node(k)) for k in nodes]
     edges = [(a, b, _edge(a * 10 + b)) for a, b in pairs]
     assert region_graphml_bytes(attributes, nodes, edges) == \
-        _networkx_graphml(_parts_graph(attributes, nodes, edges))
+        _networkx_graphml(graph_from_parts(attributes, nodes, edges))
 
 
 def test_segment_graphml_is_what_networkx_writes_of_the_region_graph():
