@@ -209,7 +209,7 @@ def test_distance_to_false_is_the_exact_distance_with_the_edge_as_an_obstacle(se
     threads = numba.get_num_threads()
     try:
         for shape in [(1, 1), (1, 70), (70, 1), (37, 130), (129, 65)]:
-            mask = rng.random(shape) < rng.uniform(0.3, 0.98)
+            mask = rng.random(shape) < rng.uniform(0.003, 0.98)  # sparse ones have empty rows
             expected = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
             for n in sorted({1, threads}):
                 numba.set_num_threads(n)

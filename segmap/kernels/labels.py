@@ -64,6 +64,15 @@ def distance_to_false(mask):
     w2 = width + 2
     dist = np.empty((height, width))
     for r in prange(height):
+        empty = True
+        for c in range(width):
+            if column[r, c] > 0.0:
+                empty = False
+                break
+        if empty:  # a row without a True cell (sparse masks have many)
+            for c in range(width):
+                dist[r, c] = 0.0
+            continue
         f = np.empty(w2)
         out = np.empty(w2)
         v = np.empty(w2, dtype=np.int64)
