@@ -99,8 +99,12 @@ def big_map_run():
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def thread_ratio(grid, repeats=3):
-    """Mean-shift stage seconds with 1 and with 2 threads, best of ``repeats``."""
+def thread_ratio(grid, repeats=7):
+    """Mean-shift stage seconds with 1 and with 2 threads, best of ``repeats``.
+
+    The two thread counts take turns, so a slow spell of the machine falls on
+    both rather than on one of them.
+    """
     import numba
 
     from segmap.clearance import build_working_grid
@@ -108,18 +112,16 @@ def thread_ratio(grid, repeats=3):
 
     p = params()
     working = build_working_grid(grid, p)
-    times = {}
-    for threads in (1, 2):
-        numba.set_num_threads(threads)
-        run_mean_shift(working, p)
-        samples = []
-        for _ in range(repeats):
+    samples = {1: [], 2: []}
+    run_mean_shift(working, p)
+    for _ in range(repeats):
+        for threads in samples:
+            numba.set_num_threads(threads)
             t = time.perf_counter()
             run_mean_shift(working, p)
-            samples.append(time.perf_counter() - t)
-        times[threads] = min(samples)
+            samples[threads].append(time.perf_counter() - t)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    return times
+    return {threads: min(times) for threads, times in samples.items()}
 
 
 def cli_warm_run(path, repeats=5):
