@@ -68,14 +68,32 @@ def elongation(n_cells, widest):
 
 
 def opening(mask, radius):
-    """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask)."""
+    """Morphological opening by a disc of ``radius`` cells (a disc of 0 keeps the mask).
+
+    A cell stays when some disc centre lies within ``radius`` of it, a centre
+    being a cell farther than ``radius`` from the outside. A small disc is
+    scanned around each cell (:func:`segmap.kernels.labels.out_of_reach`);
+    a large one, whose scan would cost the disc's area per cell, is found by
+    a second distance transform, to the centres, so the cost stays linear
+    in the box whatever the radius (stems open regions by a share of their
+    width).
+    """
     if radius <= 0 or not mask.any():
         return mask
     box = _bounding_box(mask, 1)
     kept = np.zeros(mask.shape, dtype=bool)
     inside = mask[box]
-    kept[box] = inside & ~out_of_reach(distance_to_false(inside), float(radius), _disc_offsets(radius))
+    distance = distance_to_false(inside)
+    if radius <= SCANNED_RADIUS:
+        kept[box] = inside & ~out_of_reach(distance, float(radius), _disc_offsets(radius))
+    else:
+        kept[box] = inside & within(distance > radius, radius)
     return kept
+
+
+#: Largest disc radius (cells) that :func:`opening` scans around each cell;
+#: up to here the scan (at most 49 offsets) is cheaper than a distance transform.
+SCANNED_RADIUS = 4.0
 
 
 def _disc_offsets(radius):

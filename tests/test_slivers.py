@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from segmap import evaluation as ev
 from segmap.api import segment
@@ -105,3 +106,14 @@ def test_lab_c_without_a_minimum_area_keeps_only_regions_with_cells():
     result = segment(grid, Params(min_region_area=0.0))
     assert result.n_regions > 0
     assert all(region.n_cells > 0 for region in result.regions)
+
+
+@pytest.mark.parametrize("radius", [1.5, 3.0, 4.0, 4.5, 7.2, 12.0])
+def test_opening_is_the_binary_opening_by_a_disc(radius):
+    rng = np.random.default_rng(int(radius * 10))
+    mask = ndimage.binary_opening(rng.random((140, 160)) < 0.75, iterations=2)
+    reach = int(np.floor(radius))
+    rows, cols = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+    disc = rows ** 2 + cols ** 2 <= radius ** 2
+    expected = ndimage.binary_opening(mask, structure=disc)
+    assert np.array_equal(opening(mask, radius), expected)
