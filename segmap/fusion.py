@@ -34,6 +34,7 @@ precision 97.4 -> 97.6.
 """
 
 import heapq
+import itertools
 
 import numpy as np
 from scipy import ndimage
@@ -88,15 +89,19 @@ class ConvexityTest:
 
     def fused(self, keep, gone):
         """Record that region ``gone`` joined ``keep``."""
-        kept, joined = self._members.pop(keep, [keep]), self._members.pop(gone, [gone])
-        if len(kept) < len(joined):
-            kept, joined = joined, kept
-        kept.extend(joined)
-        self._members[keep] = kept
-        old_keep, old_gone = self._shape.pop(keep, None), self._shape.pop(gone, None)
-        if old_keep is not None and old_gone is not None:
-            self._shape[keep] = (old_keep[0] + old_gone[0], max(old_keep[1], old_gone[1]),
-                                 _hull_vertices(_stack(old_keep[2], old_gone[2])))
+        part_keep, part_gone = self._members.pop(keep, [keep]), self._members.pop(gone, [gone])
+        shape_keep, shape_gone = self._shape.pop(keep, None), self._shape.pop(gone, None)
+        # A measured region stays measured: its new part is measured now, so a
+        # region that grows by many fusions is never measured again as a whole.
+        if shape_keep is not None or shape_gone is not None:
+            shape_keep = shape_keep or self._measure_basins(part_keep)
+            shape_gone = shape_gone or self._measure_basins(part_gone)
+            self._shape[keep] = (shape_keep[0] + shape_gone[0], max(shape_keep[1], shape_gone[1]),
+                                 _hull_vertices(_stack(shape_keep[2], shape_gone[2])))
+        if len(part_keep) < len(part_gone):
+            part_keep, part_gone = part_gone, part_keep
+        part_keep.extend(part_gone)
+        self._members[keep] = part_keep
 
     def _compact(self, shape):
         cells, widest, _ = shape
@@ -104,18 +109,21 @@ class ConvexityTest:
 
     def _measure(self, region):
         if region not in self._shape:
-            cells, widest, corners = 0, 0.0, []
-            for basin in self._members.get(region, [region]):
-                box = self._boxes[basin] if basin < len(self._boxes) else None
-                if box is None:
-                    continue
-                mask = self._labels[box] == basin
-                cells += int(mask.sum())
-                widest = max(widest, float(self._distance[box][mask].max()))
-                corners.append(cell_corners(mask, (box[0].start, box[1].start)))
-            self._shape[region] = (cells, widest,
-                                   _hull_vertices(np.concatenate(corners)) if corners else None)
+            self._shape[region] = self._measure_basins(self._members.get(region, [region]))
         return self._shape[region]
+
+    def _measure_basins(self, basins):
+        # (cells, widest distance, hull corners or None) of a set of basins.
+        cells, widest, corners = 0, 0.0, []
+        for basin in basins:
+            box = self._boxes[basin] if basin < len(self._boxes) else None
+            if box is None:
+                continue
+            mask = self._labels[box] == basin
+            cells += int(mask.sum())
+            widest = max(widest, float(self._distance[box][mask].max()))
+            corners.append(cell_corners(mask, (box[0].start, box[1].start)))
+        return cells, widest, _hull_vertices(np.concatenate(corners)) if corners else None
 
 
 def _hull_vertices(points):
@@ -153,46 +161,74 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
     -------
     int
         Number of fusions made.
+
+    Notes
+    -----
+    A fused region keeps the lower of its two parts' names (root basins), so
+    names do not depend on how borders are stored. Its borders, though, live
+    in whichever of the two parts' border tables is larger, and only the
+    smaller table's borders move: a region that grows by thousands of
+    fusions (an open hall is one basin per few square metres) never has its
+    own borders copied or queued again, so the cost is O(E log^2 E) for E
+    borders. A border's score changes only when borders are joined, so only
+    joined and refused borders are queued again.
     """
     roots = partition.roots()
-    # edges[a][b] = [saddle, width on a's side, width on b's side]
-    edges = {}
+    table = {}  # slot -> {other slot: [saddle, width on this side, width on the other]}
     for (a, b), saddle, (wa, wb) in zip(roots[pairs].tolist() if len(pairs) else [],
                                          saddles.tolist(), side_peaks.tolist()):
         if a != b:
-            _join_edge(edges, a, b, [saddle, wa, wb])
-    version = dict.fromkeys(edges, 0)
+            _join_edge(table, a, b, [saddle, wa, wb])
+    name = {slot: slot for slot in table}  # slot -> the region's root basin
+    live = {}  # (slot, slot) -> the count of the border's one valid queue entry
+    count = itertools.count()
 
-    def score(a, b):
-        saddle, wa, wb = edges[a][b]
-        return saddle / max(wa, wb, 1e-12)
+    def entry(sa, sb):
+        saddle, wa, wb = table[sa][sb]
+        key = (sa, sb) if sa < sb else (sb, sa)
+        live[key] = stamp = next(count)
+        a, b = name[sa], name[sb]
+        return -saddle / max(wa, wb, 1e-12), min(a, b), max(a, b), stamp, key
 
-    heap = [(-score(a, b), a, b, 0, 0) for a in edges for b in edges[a] if a < b]
+    heap = [entry(sa, sb) for sa in table for sb in table[sa] if sa < sb]
     heapq.heapify(heap)
+    refused = {}  # slot -> slots across whose border a fusion was refused
     fused = 0
     while heap:
-        negative, a, b, va, vb = heapq.heappop(heap)
-        if version.get(a) != va or version.get(b) != vb:
+        negative, _, _, stamp, key = heapq.heappop(heap)
+        if live.get(key) != stamp:
             continue
         if -negative < ratio:
             break
-        if convexity is not None and not convexity.allows(a, b, -negative):
+        del live[key]
+        lo, hi = sorted((name[key[0]], name[key[1]]))
+        if convexity is not None and not convexity.allows(lo, hi, -negative):
+            refused.setdefault(key[0], set()).add(key[1])
+            refused.setdefault(key[1], set()).add(key[0])
             continue
-        keep = partition.union(a, b)
-        gone = b if keep == a else a
+        keep = partition.union(lo, hi)
         if convexity is not None:
-            convexity.fused(keep, gone)
-        version.pop(gone)
-        version[keep] += 1
-        del edges[keep][gone]
-        for other, (saddle, w_gone, w_other) in edges.pop(gone).items():
-            if other == keep:
+            convexity.fused(keep, hi if keep == lo else lo)
+        big, small = key if len(table[key[0]]) >= len(table[key[1]]) else key[::-1]
+        name[big] = keep
+        del name[small]
+        del table[big][small]
+        again = set()
+        for other, (saddle, w_small, w_other) in table.pop(small).items():
+            if other == big:
                 continue
-            del edges[other][gone]
-            _join_edge(edges, keep, other, [saddle, w_gone, w_other])
-        for other in edges[keep]:
-            lo, hi = min(keep, other), max(keep, other)
-            heapq.heappush(heap, (-score(lo, hi), lo, hi, version[lo], version[hi]))
+            del table[other][small]
+            live.pop((small, other) if small < other else (other, small), None)
+            _join_edge(table, big, other, [saddle, w_small, w_other])
+            again.add(other)
+        # Refused borders of either part are tried again, now that a side has grown.
+        for slot in (small, big):
+            for other in refused.pop(slot, ()):
+                refused[other].discard(slot)
+                if other != big and other != small:
+                    again.add(other)
+        for other in sorted(again):
+            heapq.heappush(heap, entry(big, other))
         fused += 1
     return fused
 

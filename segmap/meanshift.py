@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
-                                fuse_modes, kernel_density, mean_shift_successors, resolve_chains)
+                                flat_density, fuse_modes, kernel_density, mean_shift_successors, resolve_chains)
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,8 +81,10 @@ def run_mean_shift(working, params):
     root, steps = resolve_chains(next_cell, density, params.max_iterations)
 
     modes = np.flatnonzero(root == np.arange(root.shape[0]))
-    parent = fuse_modes(modes, density, safe, next_cell, bandwidth)
-    basin_of_cell, steps, standing = assign_basins(root, steps, modes, parent)
+    # Densities within a rounding error of the flat top's (the prefix sums leave ~1e-14).
+    plateau = flat_density(bandwidth) * (1.0 - 1e-9)
+    parent, hops = fuse_modes(modes, density, safe, next_cell, bandwidth, plateau)
+    basin_of_cell, steps, standing = assign_basins(root, steps, modes, parent, hops)
     stats = {
         "safe_cells": int(np.count_nonzero(safe)),
         "isolated_cells": int(np.count_nonzero(root == ISOLATED)),

@@ -140,7 +140,15 @@ class Partition:
         return keep
 
     def roots(self):
-        return np.array([self.find(b) for b in range(self.parent.shape[0])], dtype=np.int64)
+        """The root of every basin (pointer jumping: O(n log n) without a Python loop)."""
+        parent = self.parent
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+        self.parent = parent.copy()
+        return parent
 
 
 def merge_small_regions(partition, cell_counts, pairs, counts, min_cells):

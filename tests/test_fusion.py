@@ -23,7 +23,7 @@ def _grid(cells):
     return OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
 
 
-def hall_and_room(gap=76):
+def hall_and_room(gap=80):
     """A 10 x 8.5 m hall with a 6 x 4.5 m room beside it, open through a ``gap``-cell opening."""
     cells = np.full((170, 340), FREE, dtype=np.uint8)
     walls_around(cells, 5)
@@ -131,10 +131,12 @@ def test_office_a_room_open_to_the_curved_hall_is_its_own_region():
     for name, params in (("with", Params()), ("without", NO_CONVEXITY)):
         labels = ev.segmentation_from_labels(segment(grid, params).labels_in_image_frame())
         scores[name] = ev.evaluate_pair(labels, truth)
-    # measured: MCC 0.957 -> 0.999, precision 0.988 -> 0.997
-    assert scores["without"]["maoris_mcc"] < 0.97
+    # measured: MCC 0.999, precision 0.997. Since a flat top of the density is one mode,
+    # the saddle alone keeps the room apart too (it scored MCC 0.957 without the test
+    # when the hall was many basins); the test must not undo that.
     assert scores["with"]["maoris_mcc"] > 0.99
-    assert scores["with"]["bormann_precision"] > scores["without"]["bormann_precision"] + 0.005
+    assert scores["with"]["bormann_precision"] > 0.995
+    assert scores["with"]["maoris_mcc"] >= scores["without"]["maoris_mcc"]
 
 
 def test_the_corridor_ring_of_nlb_is_not_cut_by_the_test():
@@ -197,3 +199,62 @@ def test_near_border_peaks_is_one_wave_over_all_labels_on_any_number_of_threads(
             assert np.array_equal(near_border_peaks(*args), expected)
     finally:
         numba.set_num_threads(threads)
+
+
+def _reference_fusion(n, pairs, saddles, widths, ratio):
+    """Fusion by queueing every border of a fused region again, in plain Python."""
+    import heapq
+
+    parent = list(range(n))
+
+    def find(x):
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    edges = {}
+    for (a, b), s, (wa, wb) in zip(pairs.tolist(), saddles.tolist(), widths.tolist()):
+        for x, y, wx, wy in ((a, b, wa, wb), (b, a, wb, wa)):
+            old = edges.setdefault(x, {}).get(y)
+            edges[x][y] = [s, wx, wy] if old is None else [max(old[0], s), max(old[1], wx), max(old[2], wy)]
+    heap = [(-v[0] / max(v[1], v[2]), a, b) for a in edges for b, v in edges[a].items() if a < b]
+    heapq.heapify(heap)
+    while heap:
+        negative, a, b = heapq.heappop(heap)
+        if find(a) != a or find(b) != b or b not in edges.get(a, {}):
+            continue
+        if -negative < ratio:
+            break
+        current = edges[a][b]
+        if abs(-negative - current[0] / max(current[1], current[2])) > 1e-12:
+            continue  # a stale entry: this border was joined with another since
+        parent[b] = a
+        del edges[a][b]
+        for other, (s, wb, wo) in edges.pop(b).items():
+            if other == a:
+                continue
+            del edges[other][b]
+            old = edges[a].get(other)
+            new = [s, wb, wo] if old is None else [max(old[0], s), max(old[1], wb), max(old[2], wo)]
+            edges[a][other], edges[other][a] = new, [new[0], new[2], new[1]]
+        for other, v in edges[a].items():
+            lo, hi = min(a, other), max(a, other)
+            value = v if lo == a else edges[other][a]
+            heapq.heappush(heap, (-value[0] / max(value[1], value[2]), lo, hi))
+    return [find(x) for x in range(n)]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_fusion_queues_only_what_changed_but_fuses_as_if_it_queued_everything(seed):
+    rng = np.random.default_rng(seed)
+    n = 300
+    # a random planar-ish graph: each basin touches a few of its neighbours in index order
+    a = rng.integers(0, n - 1, 900)
+    b = np.minimum(a + rng.integers(1, 12, a.size), n - 1)
+    pairs = np.unique(np.stack([a, b], axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    saddles = rng.uniform(1, 10, len(pairs))
+    widths = saddles[:, None] / rng.uniform(0.6, 1.0, (len(pairs), 2))
+    partition = Partition(n)
+    fuse_by_saddle(partition, pairs, saddles, widths, 0.8)
+    assert partition.roots().tolist() == _reference_fusion(n, pairs, saddles, widths, 0.8)

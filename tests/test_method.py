@@ -235,3 +235,29 @@ def test_remove_small_components_keeps_large_and_elongated_ones(max_cells, max_e
         compact = max_elongation is None or size <= max_elongation * np.pi * max(radius, 0.5) ** 2
         assert kept[piece].all() == (not (size <= max_cells and compact))
         assert kept[piece].all() or not kept[piece].any()
+
+
+def _empty_hall(size):
+    cells = np.full((size, size), FREE, dtype=np.uint8)
+    cells[:3], cells[-3:], cells[:, :3], cells[:, -3:] = OCCUPIED, OCCUPIED, OCCUPIED, OCCUPIED
+    return OccupancyGrid(cells, 0.05, (0.0, 0.0, 0.0))
+
+
+def test_a_flat_top_of_the_density_is_one_mode():
+    # 30 x 30 m: D~ is 1 far from the walls, where every cell is a mode of its own.
+    result = segment(_empty_hall(600), Params())
+    stats = result.mean_shift.stats
+    assert stats["modes_before_fusion"] > 10_000
+    assert stats["basins"] == 1 and result.n_regions == 1
+    assert_paths_converge_along_clear_segments(result.mean_shift, result.working, every=97)
+
+
+def test_flat_tops_apart_stay_apart():
+    # Two halls that only a one-cell wall separates: each flat top is its own mode.
+    cells = _empty_hall(400).cells
+    cells[:, 200] = OCCUPIED
+    result = segment(OccupancyGrid(cells, 0.05, (0.0, 0.0, 0.0)), Params(fusion_ratio=None))
+    basins = result.basin_labels
+    assert basins[200, 100] != basins[200, 300]
+    assert result.mean_shift.n_basins <= 4  # the two flat tops, and at most a maximum by the wall
+    assert result.labels[200, 100] != result.labels[200, 300]

@@ -404,7 +404,7 @@ def resolve_chains(next_cell, density, max_iterations):
 
 
 @njit(cache=True)
-def fuse_modes(modes, density, safe, next_cell, bandwidth):
+def fuse_modes(modes, density, safe, next_cell, bandwidth, plateau):
     """Fuse modes closer than the bandwidth that see each other (paper Sec. 3.2).
 
     Modes are visited by decreasing density; each mode still standing absorbs
@@ -413,11 +413,21 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth):
     absorbed mode's successor becomes the absorbing one, which extends the
     convergence paths across the fusion.
 
+    Where D~ is 1 over a whole disc (more than about 3 sigma plus the
+    bandwidth from every obstacle) the density is flat: the shifts vanish and
+    every cell is a mode, so fusing within one bandwidth would leave one mode
+    per disc of a hall, thousands in a warehouse. A flat top is one maximum:
+    an absorbed mode whose density is at least ``plateau`` absorbs in turn,
+    for the mode that absorbed it, so each connected flat top fuses into one
+    mode by hops of at most the bandwidth.
+
     Returns
     -------
     parent : ndarray of int64
         For each entry of ``modes``, the flat index of the mode it fused into
         (itself if it stands).
+    hops : ndarray of int64
+        For each entry of ``modes``, the jumps from it to that mode.
     """
     height, width = safe.shape
     m = modes.shape[0]
@@ -427,36 +437,59 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth):
     order = np.argsort(-density[modes], kind="mergesort")
     status = np.zeros(m, dtype=np.int8)  # 0 standing, 1 kept, 2 absorbed
     parent = modes.copy()
+    hops = np.zeros(m, dtype=np.int64)
+    queue = np.empty(m, dtype=np.int64)
     limit = bandwidth * bandwidth
     for idx in range(m):
         k = order[idx]
         if status[k] == 2:
             continue
         status[k] = 1
-        r = modes[k] // width
-        c = modes[k] - r * width
-        for rr in range(max(r - bandwidth, 0), min(r + bandwidth + 1, height)):
-            for cc in range(max(c - bandwidth, 0), min(c + bandwidth + 1, width)):
-                q = slot[rr * width + cc]
-                if q < 0 or status[q] != 0:
-                    continue
-                if (rr - r) * (rr - r) + (cc - c) * (cc - c) >= limit:
-                    continue
-                if segment_is_clear(safe, rr, cc, r, c):
-                    status[q] = 2
-                    parent[q] = modes[k]
-                    next_cell[modes[q]] = modes[k]
-    return parent
+        queue[0] = k
+        head = 0
+        tail = 1
+        while head < tail:
+            j = queue[head]
+            head += 1
+            r = modes[j] // width
+            c = modes[j] - r * width
+            for rr in range(max(r - bandwidth, 0), min(r + bandwidth + 1, height)):
+                for cc in range(max(c - bandwidth, 0), min(c + bandwidth + 1, width)):
+                    q = slot[rr * width + cc]
+                    if q < 0 or status[q] != 0:
+                        continue
+                    if (rr - r) * (rr - r) + (cc - c) * (cc - c) >= limit:
+                        continue
+                    if segment_is_clear(safe, rr, cc, r, c):
+                        status[q] = 2
+                        parent[q] = modes[k]
+                        next_cell[modes[q]] = modes[j]
+                        hops[q] = hops[j] + 1
+                        if density[modes[q]] >= plateau:
+                            queue[tail] = q
+                            tail += 1
+    return parent, hops
+
+
+def flat_density(bandwidth):
+    """The kernel density of a cell whose whole disc is safe with D~ = 1: the highest there is."""
+    table = _halfwidth_table(bandwidth)
+    rows = np.arange(-bandwidth, bandwidth + 1)
+    total = 0.0
+    for dr in rows:
+        cols = np.arange(-table[bandwidth, abs(dr)], table[bandwidth, abs(dr)] + 1)
+        total += float(np.sum(1.0 - (dr * dr + cols * cols) / float(bandwidth * bandwidth)))
+    return total
 
 
 @njit(cache=True, parallel=True)
-def assign_basins(root, steps, modes, parent):
+def assign_basins(root, steps, modes, parent, hops):
     """Basin of every cell after the fusion of modes, and its steps to the basin's mode.
 
     ``modes`` are the cells that were their own mode and ``parent`` the mode
-    each fused into (itself if it stands). Standing modes become basins
-    0..n-1 in raster order; a cell whose mode fused into another takes one
-    step more (the jump between the two modes).
+    each fused into (itself if it stands), ``hops`` the jumps to it. Standing
+    modes become basins 0..n-1 in raster order; a cell whose mode fused into
+    another takes those jumps more.
 
     Returns
     -------
@@ -492,6 +525,5 @@ def assign_basins(root, steps, modes, parent):
             continue
         k = slot[r]
         basin_of_cell[i] = basin_of_mode[k]
-        if parent[k] != modes[k]:
-            new_steps[i] += 1
+        new_steps[i] += hops[k]
     return basin_of_cell, new_steps, standing
