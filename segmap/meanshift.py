@@ -11,9 +11,12 @@ always one piece of safe space whose cells all converge to its mode.
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 
+from .kernels.labels import distance_to_false
 from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
-                                flat_density, fuse_modes, kernel_density, mean_shift_successors, resolve_chains)
+                                flat_density, flatten_plateaus, fuse_modes, kernel_density,
+                                mean_shift_successors, resolve_chains)
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,20 +78,31 @@ def run_mean_shift(working, params):
     clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
     safe = np.ascontiguousarray(working.safe)
     prefix = clearance_prefix_sums(clearance, safe)
-    density = kernel_density(safe, prefix, bandwidth)
+    # A cell whose disc is safe with D~ = 1 wherever the kernel weighs (its rim, at the
+    # bandwidth, weighs nothing) has the highest density there is: it is on a flat top, where
+    # the shifts vanish, and flatten_plateaus gives it its successor instead.
+    depth = distance_to_false(safe & (clearance >= 1.0))
+    on_top = depth >= bandwidth
+    moving = np.flatnonzero(safe.ravel() & ~on_top.ravel())
+    density = kernel_density(safe, prefix, bandwidth, moving)
+    density[on_top.ravel()] = flat_density(bandwidth)
     next_cell = mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon,
-                                      params.weighting == "literal")
-    root, steps = resolve_chains(next_cell, density, params.max_iterations)
+                                      params.weighting == "literal", moving)
+    hops = 0
+    if on_top.any():
+        top_label, _ = ndimage.label(on_top, structure=np.ones((3, 3), dtype=bool))
+        hops = flatten_plateaus(next_cell, top_label.astype(np.int32), depth, bandwidth)
+    # A flat top's hops are not shifts: the cap on shifts stays what it was.
+    root, steps = resolve_chains(next_cell, density, params.max_iterations + hops)
 
     modes = np.flatnonzero(root == np.arange(root.shape[0]))
-    # Densities within a rounding error of the flat top's (the prefix sums leave ~1e-14).
-    plateau = flat_density(bandwidth) * (1.0 - 1e-9)
-    parent, hops = fuse_modes(modes, density, safe, next_cell, bandwidth, plateau)
-    basin_of_cell, steps, standing = assign_basins(root, steps, modes, parent, hops)
+    parent = fuse_modes(modes, density, safe, next_cell, bandwidth)
+    basin_of_cell, steps, standing = assign_basins(root, steps, modes, parent)
     stats = {
         "safe_cells": int(np.count_nonzero(safe)),
         "isolated_cells": int(np.count_nonzero(root == ISOLATED)),
         "not_converged_cells": int(np.count_nonzero(root == NOT_CONVERGED)),
+        "flat_top_cells": int(np.count_nonzero(on_top)),
         "modes_before_fusion": int(modes.shape[0]),
         "basins": int(standing.shape[0]),
         "max_steps": int(steps.max()) if steps.size else 0,

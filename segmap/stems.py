@@ -19,14 +19,21 @@ Bormann precision 97.6 -> 97.5; the second grouping costs Freiburg101 about
 """
 
 import numpy as np
-from scipy import ndimage
 
-from .geometry import elongation, opening
-from .kernels.labels import label_maxima
+from .geometry import elongation
+from .kernels.labels import distance_within_labels, label_maxima, label_pieces
 
 
 def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
     """Working cells in the stems of regions.
+
+    Every region is opened at once, each by its own disc: a cell of a region
+    stays in its body when a disc centre of that region (a cell farther than
+    the region's radius from the region's outside) lies within the radius.
+    Both distances are measured within the labels
+    (:func:`segmap.kernels.labels.distance_within_labels`), so the cost is
+    linear in the grid however many regions there are and however far their
+    bounding boxes overlap (a ring track's regions each span the whole map).
 
     Parameters
     ----------
@@ -46,28 +53,27 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
     -------
     ndarray of bool, shape (H, W)
     """
-    labels = np.ascontiguousarray(region_cells)
-    stems = np.zeros(labels.shape, dtype=bool)
-    eight = np.ones((3, 3), dtype=bool)
-    for region, box in enumerate(ndimage.find_objects(labels + 1)):
-        if box is None:
-            continue
-        box = tuple(slice(max(0, s.start - 1), s.stop + 1) for s in box)
-        mask = labels[box] == region
-        if np.count_nonzero(mask) < 2 * min_cells:
-            continue
-        width = clearance[box]
-        radius = ratio * width[mask].max()
-        body = opening(mask, radius)
-        if np.count_nonzero(body) < min_cells:
-            continue
-        parts, count = ndimage.label(mask & ~body, eight)
-        if count == 0:
-            continue
-        sizes = np.bincount(parts.ravel(), minlength=count + 1)
-        widest = label_maxima(np.ascontiguousarray(width, dtype=np.float64), parts.astype(np.int32), count)
-        keep = (sizes >= min_cells) & (elongation(sizes, np.maximum(widest, 0.0)) >= min_elongation)
-        keep[0] = False
-        stems[box] |= keep[parts]
-    return stems
-
+    labels = np.ascontiguousarray(region_cells, dtype=np.int32)
+    labelled = labels >= 0
+    if not labelled.any():
+        return np.zeros(labels.shape, dtype=bool)
+    clearance = np.ascontiguousarray(clearance, dtype=np.float64)
+    n_regions = int(labels.max()) + 1
+    sizes = np.bincount(labels[labelled], minlength=n_regions)
+    widest = label_maxima(clearance, labels + 1, n_regions)[1:]
+    radius = np.append(ratio * np.maximum(widest, 0.0), 0.0)[labels]  # label -1 -> 0
+    inside = distance_within_labels(labels, np.zeros(labels.shape, dtype=bool), True)
+    centres = labelled & (inside > radius)
+    body = labelled & (distance_within_labels(labels, centres, False) <= radius)
+    body_sizes = np.bincount(labels[body], minlength=n_regions)
+    eligible = (sizes >= 2 * min_cells) & (body_sizes >= min_cells)
+    thin = labelled & ~body & np.append(eligible, False)[labels]
+    parts, count = label_pieces(np.where(thin, labels, -1).astype(np.int32))
+    if count == 0:
+        return thin
+    part_sizes = np.bincount(parts.ravel(), minlength=count + 1)
+    part_widest = label_maxima(clearance, parts, count)
+    keep = (part_sizes >= min_cells) & (elongation(part_sizes, np.maximum(part_widest, 0.0))
+                                         >= min_elongation)
+    keep[0] = False
+    return keep[parts]

@@ -135,7 +135,8 @@ def test_density_kernel_matches_a_direct_sum():
     safe = rng.random((30, 40)) > 0.2
     clearance = rng.random((30, 40))
     b = 5
-    fast = kernel_density(safe, clearance_prefix_sums(clearance, safe), b).reshape(safe.shape)
+    fast = kernel_density(safe, clearance_prefix_sums(clearance, safe), b,
+                          np.flatnonzero(safe)).reshape(safe.shape)
     rows, cols = np.mgrid[:30, :40]
     for r, c in [(0, 0), (10, 17), (29, 39), (15, 3)]:
         if not safe[r, c]:
@@ -247,7 +248,7 @@ def test_a_flat_top_of_the_density_is_one_mode():
     # 30 x 30 m: D~ is 1 far from the walls, where every cell is a mode of its own.
     result = segment(_empty_hall(600), Params())
     stats = result.mean_shift.stats
-    assert stats["modes_before_fusion"] > 10_000
+    assert stats["flat_top_cells"] > 10_000
     assert stats["basins"] == 1 and result.n_regions == 1
     assert_paths_converge_along_clear_segments(result.mean_shift, result.working, every=97)
 
@@ -261,3 +262,52 @@ def test_flat_tops_apart_stay_apart():
     assert basins[200, 100] != basins[200, 300]
     assert result.mean_shift.n_basins <= 4  # the two flat tops, and at most a maximum by the wall
     assert result.labels[200, 100] != result.labels[200, 300]
+
+
+@pytest.mark.parametrize("b", [1, 3, 8, 10])
+def test_the_flat_top_density_is_that_of_a_clear_disc(b):
+    from segmap.kernels.meanshift import flat_density
+
+    safe = np.ones((2 * b + 3, 2 * b + 3), dtype=bool)
+    density = kernel_density(safe, clearance_prefix_sums(np.ones(safe.shape), safe), b,
+                             np.flatnonzero(safe)).reshape(safe.shape)
+    assert flat_density(b) == pytest.approx(density[b + 1, b + 1], rel=1e-12)
+    assert density.max() == pytest.approx(flat_density(b), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_distances_within_labels_are_each_labels_own_distance_transform(seed):
+    from segmap.kernels.labels import distance_to_false, distance_within_labels
+
+    rng = np.random.default_rng(seed)
+    labels = ndimage.median_filter(rng.integers(-1, 5, (60, 80)), size=7).astype(np.int32)
+    inside = distance_within_labels(labels, np.zeros(labels.shape, dtype=bool), True)
+    assert np.all(inside[labels < 0] == 0)
+    radius = {label: rng.uniform(1.5, 6.0) for label in range(5)}
+    for label in range(5):
+        mask = labels == label
+        if not mask.any():
+            continue
+        assert np.allclose(inside[mask], distance_to_false(mask)[mask])
+        # an opening's dilation: the centres' distance decides wherever it is within the radius
+        centres = mask & (inside > radius[label])
+        reach = distance_within_labels(labels, centres, False)
+        expected = ndimage.distance_transform_edt(~centres) <= radius[label] if centres.any() \
+            else np.zeros(labels.shape, dtype=bool)
+        assert np.array_equal((reach <= radius[label])[mask], expected[mask])
+
+
+def test_label_pieces_are_the_eight_connected_pieces_of_each_label():
+    from segmap.kernels.labels import label_pieces
+
+    rng = np.random.default_rng(5)
+    labels = ndimage.median_filter(rng.integers(-1, 4, (70, 90)), size=5).astype(np.int32)
+    pieces, count = label_pieces(labels)
+    assert np.all(pieces[labels < 0] == 0)
+    total = 0
+    for label in range(4):
+        mask = labels == label
+        _, expected = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+        assert np.unique(pieces[mask]).size == expected
+        total += expected
+    assert count == total

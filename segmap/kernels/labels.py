@@ -291,3 +291,185 @@ def out_of_reach(distance, radius, offsets):
                     break
             out[r, c] = not covered
     return out
+
+
+@njit(cache=True)
+def _envelope_over(f, positions, count, lo, hi, out, v, z):
+    # Lower envelope of the parabolas (x - p)^2 + f[p] over ``count`` sample positions
+    # (Felzenszwalb & Huttenlocher, 2012), evaluated at every integer x of lo .. hi;
+    # out[x - lo] is the minimum.
+    k = 0
+    v[0] = positions[0]
+    z[0] = -_INF
+    z[1] = _INF
+    for t in range(1, count):
+        q = positions[t]
+        s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        while s <= z[k]:
+            k -= 1
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = _INF
+    k = 0
+    for x in range(lo, hi + 1):
+        while z[k + 1] < x:
+            k += 1
+        out[x - lo] = (x - v[k]) * (x - v[k]) + f[v[k]]
+
+
+@njit(cache=True, parallel=True)
+def distance_within_labels(labels, seeds, edges_are_seeds):
+    """Distance (cells) from every labelled cell to the nearest seed of its own label.
+
+    Distances are measured along an L-shaped way through the cell's label: a
+    straight run down (or up) its column, then along its row, both within
+    runs of cells of that label. For the two uses below that is the exact
+    Euclidean answer:
+
+    * ``edges_are_seeds`` and no ``seeds``: the distance to the nearest cell
+      of another label (or no label, or beyond the grid), exactly as
+      :func:`distance_to_false` of each label's mask, for every label at once;
+    * ``seeds`` that are the centres of discs lying inside their label (an
+      opening's eroded cells): the distance to the nearest centre, exact
+      wherever it is within the centre's disc, since the L-shaped way from a
+      cell to a centre that covers it never leaves the disc.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Labels ``>= 0``; cells below 0 belong to none (their distance is 0).
+    seeds : ndarray of bool, shape (H, W)
+        Cells at distance 0.
+    edges_are_seeds : bool
+        Whether the cells just outside a label's runs count as seeds.
+
+    Returns
+    -------
+    ndarray of float64, shape (H, W)
+        ``inf`` where a label holds no seed (and its edges are none).
+    """
+    height, width = labels.shape
+    column = np.empty((height, width))
+    edge = 0.0 if edges_are_seeds else _INF
+    # Down the columns, then up, each within runs of one label; a block of columns at a
+    # time, row by row, reads the image in memory order.
+    block = 64
+    for b in prange((width + block - 1) // block):
+        c0 = b * block
+        c1 = min(c0 + block, width)
+        last = np.empty(c1 - c0)
+        for r in range(height):
+            for c in range(c0, c1):
+                a = labels[r, c]
+                if a < 0:
+                    column[r, c] = 0.0
+                    last[c - c0] = edge
+                    continue
+                value = last[c - c0]
+                if r == 0 or labels[r - 1, c] != a:
+                    value = edge
+                if seeds[r, c]:
+                    value = 0.0
+                elif value < _INF:
+                    value += 1.0
+                last[c - c0] = value
+                column[r, c] = value
+        for r in range(height - 1, -1, -1):
+            for c in range(c0, c1):
+                a = labels[r, c]
+                if a < 0:
+                    last[c - c0] = edge
+                    continue
+                value = last[c - c0]
+                if r == height - 1 or labels[r + 1, c] != a:
+                    value = edge
+                if seeds[r, c]:
+                    value = 0.0
+                elif value < _INF:
+                    value += 1.0
+                last[c - c0] = value
+                if value < column[r, c]:
+                    column[r, c] = value
+    dist = np.empty((height, width))
+    for r in prange(height):
+        f = np.empty(width + 2)
+        positions = np.empty(width + 2, dtype=np.int64)
+        out = np.empty(width + 2)
+        v = np.empty(width + 2, dtype=np.int64)
+        z = np.empty(width + 3)
+        c = 0
+        while c < width:
+            a = labels[r, c]
+            if a < 0:
+                dist[r, c] = 0.0
+                c += 1
+                continue
+            start = c
+            while c < width and labels[r, c] == a:
+                c += 1
+            # the run is start .. c - 1; f is indexed by column + 1, its edges at start and c + 1
+            count = 0
+            if edges_are_seeds:
+                f[start] = 0.0
+                positions[count] = start
+                count += 1
+            for x in range(start, c):
+                g = column[r, x]
+                if g < _INF:
+                    f[x + 1] = g * g
+                    positions[count] = x + 1
+                    count += 1
+            if edges_are_seeds:
+                f[c + 1] = 0.0
+                positions[count] = c + 1
+                count += 1
+            if count == 0:
+                for x in range(start, c):
+                    dist[r, x] = np.inf
+                continue
+            _envelope_over(f, positions, count, start + 1, c, out, v, z)
+            for x in range(start, c):
+                dist[r, x] = np.sqrt(out[x - start])
+    return dist
+
+
+@njit(cache=True)
+def label_pieces(labels):
+    """8-connected pieces of equal label: each cell's piece (1..n) and the count.
+
+    Cells below 0 belong to no piece (0). Pieces are numbered in the raster
+    order of their first cell.
+    """
+    height, width = labels.shape
+    n = height * width
+    flat = labels.ravel()
+    piece = np.zeros(n, dtype=np.int32)
+    queue = np.empty(n, dtype=np.int64)
+    count = 0
+    for start in range(n):
+        if flat[start] < 0 or piece[start] != 0:
+            continue
+        count += 1
+        a = flat[start]
+        piece[start] = count
+        queue[0] = start
+        head = 0
+        tail = 1
+        while head < tail:
+            i = queue[head]
+            head += 1
+            r = i // width
+            c = i - r * width
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if 0 <= rr < height and 0 <= cc < width:
+                        j = rr * width + cc
+                        if piece[j] == 0 and flat[j] == a:
+                            piece[j] = count
+                            queue[tail] = j
+                            tail += 1
+    return piece.reshape(height, width), count

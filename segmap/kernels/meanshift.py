@@ -226,8 +226,8 @@ def _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths, bandwidth, eps
 
 
 @njit(cache=True, parallel=True)
-def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, literal):
-    """Successor of every working cell under one constrained mean-shift step.
+def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, literal, cells):
+    """Successor of the given working cells under one constrained mean-shift step.
 
     Parameters
     ----------
@@ -246,19 +246,20 @@ def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, 
         Convergence threshold in cells.
     literal : bool
         Use the paper's eq. (6) instead of the standard weighted mean-shift.
+    cells : ndarray of int64
+        Flat indices of the safe cells to shift (listing them, rather than
+        testing every cell, keeps the two threads' shares even).
 
     Returns
     -------
     next_cell : ndarray of int64, shape (H * W,)
-        Flat index of each cell's successor; itself for a mode, ``NOT_SAFE``
-        or ``ISOLATED``.
+        Flat index of each listed cell's successor; itself for a mode, or
+        ``ISOLATED``; ``NOT_SAFE`` for every other cell.
     """
     height, width = safe.shape
     pw, pwc, _ = prefix
     halfwidths = _halfwidth_table(bandwidth)
     next_cell = np.full(height * width, NOT_SAFE, dtype=np.int64)
-    # Iterating over the safe cells only keeps the two threads' shares even.
-    cells = np.flatnonzero(safe.ravel())
     for k in prange(cells.shape[0]):
         i = cells[k]
         r = i // width
@@ -279,18 +280,17 @@ def _halfwidth_table(radius):
 
 
 @njit(cache=True, parallel=True)
-def kernel_density(safe, prefix, bandwidth):
-    """Clearance-weighted Epanechnikov density of every safe cell (eq. 3 with weights).
+def kernel_density(safe, prefix, bandwidth, cells):
+    """Clearance-weighted Epanechnikov density of the given safe cells (eq. 3 with weights).
 
     f(p) = sum over safe u with |u - p| <= b of D~(u) (1 - |u - p|^2 / b^2),
-    unnormalised; 0 on cells that are not safe.
+    unnormalised, for the flat indices ``cells``; 0 on every other cell.
     """
     height, width = safe.shape
     pw, pwc, pwcc = prefix
     halfwidths = _halfwidth_table(bandwidth)
     b2 = float(bandwidth * bandwidth)
     density = np.zeros(height * width)
-    cells = np.flatnonzero(safe.ravel())
     for k in prange(cells.shape[0]):
         i = cells[k]
         r = i // width
@@ -404,7 +404,7 @@ def resolve_chains(next_cell, density, max_iterations):
 
 
 @njit(cache=True)
-def fuse_modes(modes, density, safe, next_cell, bandwidth, plateau):
+def fuse_modes(modes, density, safe, next_cell, bandwidth):
     """Fuse modes closer than the bandwidth that see each other (paper Sec. 3.2).
 
     Modes are visited by decreasing density; each mode still standing absorbs
@@ -413,21 +413,11 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth, plateau):
     absorbed mode's successor becomes the absorbing one, which extends the
     convergence paths across the fusion.
 
-    Where D~ is 1 over a whole disc (more than about 3 sigma plus the
-    bandwidth from every obstacle) the density is flat: the shifts vanish and
-    every cell is a mode, so fusing within one bandwidth would leave one mode
-    per disc of a hall, thousands in a warehouse. A flat top is one maximum:
-    an absorbed mode whose density is at least ``plateau`` absorbs in turn,
-    for the mode that absorbed it, so each connected flat top fuses into one
-    mode by hops of at most the bandwidth.
-
     Returns
     -------
     parent : ndarray of int64
         For each entry of ``modes``, the flat index of the mode it fused into
         (itself if it stands).
-    hops : ndarray of int64
-        For each entry of ``modes``, the jumps from it to that mode.
     """
     height, width = safe.shape
     m = modes.shape[0]
@@ -437,59 +427,36 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth, plateau):
     order = np.argsort(-density[modes], kind="mergesort")
     status = np.zeros(m, dtype=np.int8)  # 0 standing, 1 kept, 2 absorbed
     parent = modes.copy()
-    hops = np.zeros(m, dtype=np.int64)
-    queue = np.empty(m, dtype=np.int64)
     limit = bandwidth * bandwidth
     for idx in range(m):
         k = order[idx]
         if status[k] == 2:
             continue
         status[k] = 1
-        queue[0] = k
-        head = 0
-        tail = 1
-        while head < tail:
-            j = queue[head]
-            head += 1
-            r = modes[j] // width
-            c = modes[j] - r * width
-            for rr in range(max(r - bandwidth, 0), min(r + bandwidth + 1, height)):
-                for cc in range(max(c - bandwidth, 0), min(c + bandwidth + 1, width)):
-                    q = slot[rr * width + cc]
-                    if q < 0 or status[q] != 0:
-                        continue
-                    if (rr - r) * (rr - r) + (cc - c) * (cc - c) >= limit:
-                        continue
-                    if segment_is_clear(safe, rr, cc, r, c):
-                        status[q] = 2
-                        parent[q] = modes[k]
-                        next_cell[modes[q]] = modes[j]
-                        hops[q] = hops[j] + 1
-                        if density[modes[q]] >= plateau:
-                            queue[tail] = q
-                            tail += 1
-    return parent, hops
-
-
-def flat_density(bandwidth):
-    """The kernel density of a cell whose whole disc is safe with D~ = 1: the highest there is."""
-    table = _halfwidth_table(bandwidth)
-    rows = np.arange(-bandwidth, bandwidth + 1)
-    total = 0.0
-    for dr in rows:
-        cols = np.arange(-table[bandwidth, abs(dr)], table[bandwidth, abs(dr)] + 1)
-        total += float(np.sum(1.0 - (dr * dr + cols * cols) / float(bandwidth * bandwidth)))
-    return total
+        r = modes[k] // width
+        c = modes[k] - r * width
+        for rr in range(max(r - bandwidth, 0), min(r + bandwidth + 1, height)):
+            for cc in range(max(c - bandwidth, 0), min(c + bandwidth + 1, width)):
+                q = slot[rr * width + cc]
+                if q < 0 or status[q] != 0:
+                    continue
+                if (rr - r) * (rr - r) + (cc - c) * (cc - c) >= limit:
+                    continue
+                if segment_is_clear(safe, rr, cc, r, c):
+                    status[q] = 2
+                    parent[q] = modes[k]
+                    next_cell[modes[q]] = modes[k]
+    return parent
 
 
 @njit(cache=True, parallel=True)
-def assign_basins(root, steps, modes, parent, hops):
+def assign_basins(root, steps, modes, parent):
     """Basin of every cell after the fusion of modes, and its steps to the basin's mode.
 
     ``modes`` are the cells that were their own mode and ``parent`` the mode
-    each fused into (itself if it stands), ``hops`` the jumps to it. Standing
-    modes become basins 0..n-1 in raster order; a cell whose mode fused into
-    another takes those jumps more.
+    each fused into (itself if it stands). Standing modes become basins
+    0..n-1 in raster order; a cell whose mode fused into another takes one
+    step more (the jump between the two modes).
 
     Returns
     -------
@@ -525,5 +492,99 @@ def assign_basins(root, steps, modes, parent, hops):
             continue
         k = slot[r]
         basin_of_cell[i] = basin_of_mode[k]
-        new_steps[i] += hops[k]
+        if parent[k] != modes[k]:
+            new_steps[i] += 1
     return basin_of_cell, new_steps, standing
+
+
+@njit(cache=True)
+def flatten_plateaus(next_cell, top_label, centrality, bandwidth):
+    """Make each flat top of the density one mode: its cells hop along a tree to its centre.
+
+    Where D~ is 1 over a whole disc (more than about 3 sigma plus the
+    bandwidth from every obstacle) the density is flat: the shifts vanish,
+    every cell is a mode up to rounding, and fusing modes within one
+    bandwidth leaves one mode per disc of a hall, thousands on a warehouse
+    floor or a race track drawn in open space. A flat top is one maximum.
+    Each component of flat-top cells gets one centre, its cell of highest
+    ``centrality`` (lowest index among equals), and a breadth-first tree
+    from it over the component's cells. A cell's successor is its nearest
+    ancestor on a level that is a multiple of ``floor(bandwidth / sqrt(2))``:
+    at most that many steps away, so within the bandwidth, where the cell's
+    disc is all safe, and every cell of the straight segment there (and
+    beside its diagonal steps) lies in the box between its ends, so the hop
+    is a clear segment.
+
+    Parameters
+    ----------
+    next_cell : ndarray of int64, shape (H * W,)
+        Successors, set here for the flat-top cells.
+    top_label : ndarray of int32, shape (H, W)
+        Component (1..n) of each flat-top cell (8-connected), 0 elsewhere.
+    centrality : ndarray of float64, shape (H, W)
+        Which cell of a component is its centre (the one deepest in clear space).
+    bandwidth : int
+
+    Returns
+    -------
+    hops : int
+        The most hops from a cell to its component's centre.
+    """
+    height, width = top_label.shape
+    n = height * width
+    labels = top_label.ravel()
+    rank = centrality.ravel()
+    n_components = 0
+    for i in range(n):
+        if labels[i] > n_components:
+            n_components = labels[i]
+    centre = np.full(n_components + 1, -1, dtype=np.int64)
+    for i in range(n):
+        k = labels[i]
+        if k > 0 and (centre[k] < 0 or rank[i] > rank[centre[k]]):
+            centre[k] = i
+    reach = max(1, int(np.floor(bandwidth / np.sqrt(2.0))))
+    # One wave from every centre; hub[i] is the cell's nearest ancestor on a hub level.
+    hub = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    tail = 0
+    for k in range(1, n_components + 1):
+        hub[centre[k]] = centre[k]
+        next_cell[centre[k]] = centre[k]
+        queue[tail] = centre[k]
+        tail += 1
+    head = 0
+    level = 0
+    level_end = tail
+    while head < tail:
+        if head == level_end:
+            level += 1
+            level_end = tail
+        i = queue[head]
+        head += 1
+        # children of a cell on a hub level hop to it, the others to its hub
+        target = i if level % reach == 0 else hub[i]
+        r = i // width
+        c = i - r * width
+        for k in range(8):
+            rr = r + STEP_ROWS[k]
+            cc = c + STEP_COLS[k]
+            if 0 <= rr < height and 0 <= cc < width:
+                j = rr * width + cc
+                if labels[j] > 0 and hub[j] < 0:
+                    hub[j] = target
+                    next_cell[j] = target
+                    queue[tail] = j
+                    tail += 1
+    return (level + reach - 1) // reach
+
+
+def flat_density(bandwidth):
+    """The kernel density of a cell whose whole disc is safe with D~ = 1: the highest there is."""
+    table = _halfwidth_table(bandwidth)
+    total = 0.0
+    for dr in range(-bandwidth, bandwidth + 1):
+        half = table[bandwidth, abs(dr)]
+        cols = np.arange(-half, half + 1)
+        total += float(np.sum(1.0 - (dr * dr + cols * cols) / float(bandwidth * bandwidth)))
+    return total
