@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .clearance import WorkingGrid, build_working_grid
+from .clearance import WorkingGrid, build_working_grid, outside_space
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import distance_to_false
 from .furniture import label_furniture
@@ -14,8 +14,8 @@ from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
 from .stems import narrow_stems
-from .regions import (Partition, basin_image, build_regions, fill_free_space, label_adjacency,
-                      merge_small_regions, recount_cells)
+from .regions import (Partition, basin_image, build_regions, fill_free_space, keep_regions_whole,
+                      label_adjacency, merge_small_regions, recount_cells)
 
 
 @dataclass(eq=False)
@@ -187,11 +187,15 @@ def segment(grid, params=None):
         else:
             lap("stems")
 
+    keep_regions_whole(basin_labels, partition, fillable if params.fill else None,
+                       distance if params.fill_order == "clearance" else None)
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")
     if params.label_furniture:
-        labels = label_furniture(labels, ~(labelled | (labels > 0)), grid.resolution,
+        # Furniture stands inside the building: the unknown space around the map is not claimed.
+        claimable = ~(labelled | (labels > 0) | outside_space(grid.cells))
+        labels = label_furniture(labels, claimable, grid.resolution,
                                  door_margin=params.furniture_door_margin,
                                  min_width=params.furniture_min_width,
                                  solidity=params.outline_solidity,

@@ -69,13 +69,31 @@ class WorkingGrid:
         return rows * self.factor + half, cols * self.factor + half
 
 
+def outside_space(cells):
+    """Unknown cells connected (8-neighbours) through unknown cells to the grid's edge.
+
+    The space around a map that the robot never saw: no region may reach
+    into it, whatever lies between it and the rooms.
+    """
+    unknown = cells == UNKNOWN
+    pieces, count = ndimage.label(unknown, structure=np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return unknown
+    edge = np.concatenate([pieces[0], pieces[-1], pieces[:, 0], pieces[:, -1]])
+    touching = np.zeros(count + 1, dtype=bool)
+    touching[edge] = True
+    touching[0] = False
+    return touching[pieces]
+
+
 def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
     Clutter is left out: the 8-connected components of these cells of at most
     ``clutter_area`` m^2 that are compact (see :func:`remove_small_components`),
     such as furniture, noise and single unobserved cells inside a room. The
-    unknown canvas around a map joins the walls, so it is never clutter.
+    unknown space around a map (:func:`outside_space`) is never clutter, even
+    where a speck of it is all that touches the grid's edge.
     """
     obstacles = grid.cells == OCCUPIED
     if unknown == "occupied":
@@ -83,6 +101,8 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
     if clutter_area > 0:
         obstacles = remove_small_components(obstacles, clutter_area / grid.resolution ** 2,
                                             clutter_elongation)
+        if unknown == "occupied":
+            obstacles |= outside_space(grid.cells)
     return obstacles
 
 

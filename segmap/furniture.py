@@ -36,6 +36,7 @@ from scipy import ndimage
 from .clearance import remove_small_components
 from .geometry import cell_corners, convex_hull, opening, within
 from .kernels.labels import border_cells
+from .regions import largest_pieces
 
 
 def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
@@ -103,6 +104,9 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
     taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
     out = labels.astype(np.int32, copy=True)
     out[taken] = claim[taken]
+    # A claimed piece that touches no cell of its region (another region or a
+    # sliver lies between) is not that region's furniture.
+    out[taken & ~largest_pieces(out)] = 0
     return out
 
 

@@ -217,8 +217,10 @@ class Planner:
         self.live_labels = np.ascontiguousarray(live_labels, dtype=np.int32)
         self.working_of_map = self._working_index_of_map_cells()
         working_basin = self.basin_of_cell[self.working_of_map].reshape(self.grid.shape)
+        # A seed's chain climbs to its own basin's mode: a cell that a region
+        # kept whole gave to another basin is reached by that basin's descent.
         seed = (self.passable & (working_basin >= 0)
-                & alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
+                & alive[np.maximum(working_basin, 0)] & (self.live_labels == working_basin))
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .kernels.fill import clearance_fill, geodesic_fill
-from .kernels.labels import border_saddles, label_maxima
+from .kernels.labels import border_saddles, label_maxima, label_pieces
 
 
 @dataclass(frozen=True)
@@ -82,6 +82,57 @@ def fill_free_space(labels, passable, distance=None, levels_per_cell=4):
     if distance is None:
         return int(geodesic_fill(labels, passable))
     return int(clearance_fill(labels, passable, distance, levels_per_cell))
+
+
+def largest_pieces(labels):
+    """Cells in the largest 8-connected piece of their label (labels below 1 are none).
+
+    Ties between pieces of one label go to the piece whose first cell comes
+    first in raster order.
+    """
+    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32))
+    if count == 0:
+        return np.zeros(labels.shape, dtype=bool)
+    flat = pieces.ravel()
+    sizes = np.bincount(flat, minlength=count + 1)
+    label_of = np.zeros(count + 1, dtype=np.int64)
+    label_of[flat] = labels.ravel()
+    # per label, its largest piece: sort pieces by (label, -size, piece) and take the first
+    order = np.lexsort((np.arange(count + 1), -sizes, label_of))
+    first = order[np.r_[True, label_of[order][1:] != label_of[order][:-1]]]
+    largest = np.zeros(count + 1, dtype=bool)
+    largest[first] = True
+    largest[0] = False
+    return largest[pieces]
+
+
+def keep_regions_whole(basin_labels, partition, fillable=None, distance=None):
+    """Clear every piece of a region but its largest, then fill the cleared cells again (in place).
+
+    A region is the cells of its basins, and a basin's cells need not touch
+    one another at the map's resolution: a mean-shift step jumps over other
+    basins' cells, and a safe working cell can hold free cells that clutter
+    or a sliver cuts off. Such stray pieces of a region are given to the
+    regions around them by the same fill (widest space first with
+    ``distance``), which grows every region only from its own cells, so
+    each region ends as one 8-connected piece; a cleared cell that no region
+    reaches again stays unlabelled, and so do all of them without
+    ``fillable`` (safe cells only, as in the paper).
+
+    Returns
+    -------
+    int
+        Number of cells cleared.
+    """
+    roots = partition.roots()
+    region = np.append(np.where(partition.dropped[roots], -1, roots), -1)[basin_labels]
+    stray = (region >= 0) & ~largest_pieces(region + 1)
+    cleared = int(np.count_nonzero(stray))
+    if cleared:
+        basin_labels[stray] = -1
+        if fillable is not None:
+            fill_free_space(basin_labels, fillable, distance)
+    return cleared
 
 
 def label_adjacency(labels, distance):
