@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from .grid import OCCUPIED, UNKNOWN
-from .kernels.labels import distance_to_false
+from .kernels.labels import distance_to_false, label_maxima
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
@@ -123,19 +123,22 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     if max_elongation is not None:
         # Every cell is at least 1 from the outside, so a component of at most
         # max_elongation unit discs is compact whatever its shape; only the
-        # others need their inscribed disc, each measured in its own box (the
-        # same value as over the whole mask, since components do not touch).
-        doubtful = np.flatnonzero(small & (sizes > max_elongation * np.pi))
-        if doubtful.size:
-            boxes = ndimage.find_objects(labels)
-            height, width = mask.shape
-            for k in doubtful.tolist():
-                rows, cols = boxes[k - 1]
-                box = (slice(max(rows.start - 1, 0), min(rows.stop + 1, height)),
-                       slice(max(cols.start - 1, 0), min(cols.stop + 1, width)))
-                radius = distance_to_false(np.ascontiguousarray(labels[box] == k)).max()
-                small[k] = sizes[k] <= max_elongation * np.pi * max(radius, 0.5) ** 2
+        # others need their inscribed disc. Components do not touch, so one
+        # distance transform over the box holding them all gives each its own.
+        doubtful = small & (sizes > max_elongation * np.pi)
+        if doubtful.any():
+            box = _bounding_box(doubtful[labels])
+            inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)
+            radius = label_maxima(distance_to_false(inside > 0), inside, count)
+            k = np.flatnonzero(doubtful)
+            small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
     return mask & ~small[labels]
+
+
+def _bounding_box(mask):
+    """Slices of the rows and columns holding ``mask``'s cells, one cell wider where the grid allows."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return (slice(max(rows[0] - 1, 0), rows[-1] + 2), slice(max(cols[0] - 1, 0), cols[-1] + 2))
 
 
 def working_factor(map_resolution, working_resolution):

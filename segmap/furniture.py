@@ -31,10 +31,9 @@ precision 97.7 -> 97.5, and on the plain maps precision 97.8 -> 97.6.
 """
 
 import numpy as np
-from scipy import ndimage
 
 from .clearance import remove_small_components
-from .geometry import cell_corners, convex_hull, opening, within
+from .geometry import RowExtents, cell_corners, convex_hull, opening, within
 from .kernels.labels import border_cells
 from .regions import largest_pieces
 
@@ -81,17 +80,15 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
     claim = np.zeros(labels.shape, dtype=np.int32)
     claims = np.zeros(labels.shape, dtype=np.uint8)
     sizes = np.bincount(labels.ravel())
-    for region, box in enumerate(ndimage.find_objects(labels), start=1):
-        if box is None:
-            continue
-        outline = region_outline(core[box] & (labels[box] == region), sizes[region],
-                                 solidity, rectangularity)
+    # Outlines from every region's row extents at once; only a room-like region's outline
+    # (convex, so its box is about its area) is then filled in.
+    extents = RowExtents(np.where(core, labels, 0) - 1)
+    for region in range(1, sizes.shape[0]):
+        outline = outline_of_corners(extents.corners(region - 1), sizes[region],
+                                     solidity, rectangularity)
         if outline is None:
             continue
         planes, (r0, r1, c0, c1) = outline
-        r0, c0 = r0 + box[0].start, c0 + box[1].start
-        r1, c1 = r1 + box[0].start, c1 + box[1].start
-        planes = _shift_planes(planes, box[0].start, box[1].start)
         r0, c0 = max(r0, 0), max(c0, 0)
         r1, c1 = min(r1, labels.shape[0]), min(c1, labels.shape[1])
         if r0 >= r1 or c0 >= c1:
@@ -122,6 +119,8 @@ def near_other_region(labels, margin):
 def region_outline(mask, n_cells, solidity, rectangularity):
     """The outline of one region as half-planes, or ``None`` if it is not room-like.
 
+    :func:`outline_of_corners` of the mask's cells.
+
     Parameters
     ----------
     mask : ndarray of bool
@@ -137,7 +136,14 @@ def region_outline(mask, n_cells, solidity, rectangularity):
         columns ``(r0, r1, c0, c1)`` (half-open) the outline can cover, in
         ``mask``'s frame.
     """
-    corners = cell_corners(mask)
+    return outline_of_corners(cell_corners(mask), n_cells, solidity, rectangularity)
+
+
+def outline_of_corners(corners, n_cells, solidity, rectangularity):
+    """The outline around cells given by their corners (:func:`segmap.geometry.cell_corners`).
+
+    See :func:`region_outline`; ``None`` also when ``corners`` is None.
+    """
     hull = convex_hull(corners)
     if hull is None:
         return None
@@ -194,10 +200,3 @@ def _min_area_rectangle(vertices):
     corners = np.array([u0[best] * d + v0[best] * n, u1[best] * d + v0[best] * n,
                         u1[best] * d + v1[best] * n, u0[best] * d + v1[best] * n])
     return float(areas[best]), planes, corners
-
-
-def _shift_planes(planes, row, col):
-    """Half-planes of a box's frame moved to the map's: (r, c) -> (r + row, c + col)."""
-    shifted = planes.copy()
-    shifted[:, 2] = planes[:, 2] - planes[:, 0] * row - planes[:, 1] * col
-    return shifted

@@ -39,8 +39,8 @@ import itertools
 import numpy as np
 from scipy import ndimage
 
-from .geometry import cell_corners, convex_hull, elongation
-from .kernels.labels import border_cells, near_border_peaks
+from .geometry import RowExtents, convex_hull, elongation
+from .kernels.labels import border_cells, label_maxima, near_border_peaks
 
 
 class ConvexityTest:
@@ -70,9 +70,11 @@ class ConvexityTest:
         self.below = below
         self.max_loss = max_loss
         self.compact_elongation = compact_elongation
-        self._labels = np.ascontiguousarray(basin_labels)
-        self._distance = distance
-        self._boxes = ndimage.find_objects(self._labels + 1, max_label=n_basins)
+        labels = np.ascontiguousarray(basin_labels, dtype=np.int32)
+        self._extents = RowExtents(labels)
+        self._cells = np.bincount(labels[labels >= 0], minlength=n_basins)
+        self._widest = label_maxima(np.ascontiguousarray(distance, dtype=np.float64), labels + 1,
+                                    n_basins)[1:]
         self._members = {}
         self._shape = {}  # region -> (cells, widest distance, hull corners or None)
 
@@ -114,16 +116,13 @@ class ConvexityTest:
 
     def _measure_basins(self, basins):
         # (cells, widest distance, hull corners or None) of a set of basins.
-        cells, widest, corners = 0, 0.0, []
-        for basin in basins:
-            box = self._boxes[basin] if basin < len(self._boxes) else None
-            if box is None:
-                continue
-            mask = self._labels[box] == basin
-            cells += int(mask.sum())
-            widest = max(widest, float(self._distance[box][mask].max()))
-            corners.append(cell_corners(mask, (box[0].start, box[1].start)))
-        return cells, widest, _hull_vertices(np.concatenate(corners)) if corners else None
+        basins = [b for b in basins if b < self._cells.shape[0] and self._cells[b] > 0]
+        if not basins:
+            return 0, 0.0, None
+        cells = int(self._cells[basins].sum())
+        widest = max(0.0, float(self._widest[basins].max()))
+        corners = np.concatenate([self._extents.corners(b) for b in basins])
+        return cells, widest, _hull_vertices(corners)
 
 
 def _hull_vertices(points):

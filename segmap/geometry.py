@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
-from .kernels.labels import distance_to_false, out_of_reach
+from .kernels.labels import distance_to_false, out_of_reach, row_extents
 
 
 def cell_corners(mask, offset=(0, 0)):
@@ -37,6 +37,38 @@ def cell_corners(mask, offset=(0, 0)):
     return np.concatenate([
         np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
         np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
+
+
+class RowExtents:
+    """Every label's first and last cell on each row, for the corners of any label's cells.
+
+    One pass over a label image (:func:`segmap.kernels.labels.row_extents`)
+    serves every label, where cutting each label's bounding box out of the
+    image would cost the sum of the boxes' areas, which overlap without
+    bound on a ring or a bent corridor.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Labels ``>= 0``; cells below 0 belong to none.
+    """
+
+    def __init__(self, labels):
+        self.start, self.rows, self.first, self.last = row_extents(
+            np.ascontiguousarray(labels, dtype=np.int32))
+
+    def corners(self, label):
+        """:func:`cell_corners` of label ``label``'s cells, or None if it has none."""
+        if label < 0 or label + 1 >= self.start.shape[0]:
+            return None
+        span = slice(self.start[label], self.start[label + 1])
+        if span.start == span.stop:
+            return None
+        r = self.rows[span].astype(float)
+        first, last = self.first[span], self.last[span]
+        return np.concatenate([
+            np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
+            np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
 
 
 def convex_hull(points):

@@ -16,7 +16,7 @@ from scipy import ndimage
 from .kernels.labels import distance_to_false
 from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
                                 flat_density, flatten_plateaus, fuse_modes, kernel_density,
-                                mean_shift_successors, resolve_chains)
+                                mean_shift_successors, paths_through, resolve_chains)
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,11 +159,4 @@ def rerun_within(mean_shift, working, params, cells):
 
 def _with_paths_through(mean_shift, cells):
     """``cells`` and every cell whose convergence path passes through one of them."""
-    touched = cells.copy()
-    steps, successor = mean_shift.steps, mean_shift.next_cell
-    # A cell's successor is one shift nearer its mode, so walking outwards from
-    # the modes settles each cell after its successor.
-    for step in range(1, int(steps.max(initial=0)) + 1):
-        level = np.flatnonzero(steps == step)
-        touched[level] |= touched[successor[level]]
-    return touched
+    return paths_through(cells, mean_shift.next_cell, mean_shift.steps)

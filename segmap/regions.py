@@ -254,35 +254,43 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     depend on how the regions were formed.
     """
     n_basins = mean_shift.n_basins
-    roots = partition.roots() if n_basins else np.zeros(0, dtype=np.int64)
-    alive_root = np.zeros(n_basins, dtype=bool)
-    if n_basins:
-        alive_root[np.unique(roots)] = True
-        alive_root &= ~partition.dropped
-    # The representative basin of a region is its densest mode.
-    mode_density = mean_shift.density[mean_shift.basin_mode] if n_basins else np.zeros(0)
-    members = {}
-    for basin in range(n_basins):
-        root = roots[basin]
-        if alive_root[root]:
-            members.setdefault(int(root), []).append(basin)
-    representatives = {root: max(group, key=lambda b: (mode_density[b], -b))
-                       for root, group in members.items()}
-    ordered = sorted(members, key=lambda root: mean_shift.basin_mode[representatives[root]])
-    region_of_basin = np.zeros(n_basins + 1, dtype=np.int32)  # index -1 (no basin) -> 0
-    for region_id, root in enumerate(ordered, start=1):
-        region_of_basin[members[root]] = region_id
+    roots = partition.roots()
+    # A region needs a free cell for its centre: one made of clutter alone is none.
+    free = (basin_labels >= 0) & (distance_m > 0)
+    free_cells = np.bincount(basin_labels[free], minlength=n_basins)
+    alive = ~partition.dropped[roots] & (np.bincount(roots, weights=free_cells,
+                                                     minlength=n_basins)[roots] > 0)
+    # The representative basin of a region is its densest mode (the lowest index among equals).
+    mode_density = mean_shift.density[mean_shift.basin_mode]
+    basins = np.flatnonzero(alive)
+    if basins.size == 0:
+        return (np.zeros(basin_labels.shape, dtype=np.int32), [],
+                np.zeros(n_basins, dtype=np.int32))
+    order = np.lexsort((basins, -mode_density[basins], roots[basins]))
+    grouped = basins[order]
+    group_root = roots[grouped]
+    first = np.r_[True, group_root[1:] != group_root[:-1]]
+    representative = grouped[first]
+    # Ids by the raster order of the representatives' modes.
+    by_mode = np.argsort(mean_shift.basin_mode[representative], kind="stable")
+    representative = representative[by_mode]
+    n_regions = representative.shape[0]
+    id_of_root = np.zeros(n_basins, dtype=np.int32)
+    id_of_root[roots[representative]] = np.arange(1, n_regions + 1, dtype=np.int32)
+    region_of_basin = np.append(np.where(alive, id_of_root[roots], 0), 0).astype(np.int32)
     labels = region_of_basin[basin_labels]  # -1 (no basin) picks the trailing 0
 
-    n_regions = len(ordered)
     n_cells = np.bincount(labels.ravel(), minlength=n_regions + 1)
     max_dist = label_maxima(distance_m, labels, n_regions)[1:]
     coarse_region = region_of_basin[mean_shift.basin_of_cell]
     max_clear = label_maxima(working.clearance.ravel(), coarse_region, n_regions)[1:]
+    centres = region_centre_cells(working, mean_shift.basin_mode[representative], distance_m,
+                                  labels)
+    members = np.split(grouped, np.flatnonzero(first)[1:])
+    members = [members[k] for k in by_mode]
     regions = []
-    for region_id, root in enumerate(ordered, start=1):
-        mode = mean_shift.basin_mode[representatives[root]]
-        row, col = clearest_cell_of(working, mode, distance_m, labels, region_id)
+    for region_id in range(1, n_regions + 1):
+        row, col = divmod(int(centres[region_id - 1]), labels.shape[1])
         x, y = grid.cell_to_world(row, col)
         regions.append(Region(
             id=region_id, row=float(row), col=float(col), x=float(x), y=float(y),
@@ -290,8 +298,8 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
             n_cells=int(n_cells[region_id]),
             max_clearance=float(max_clear[region_id - 1]),
             max_clearance_m=float(max_dist[region_id - 1]),
-            basins=tuple(int(b) for b in sorted(members[root]))))
-    return labels.astype(np.int32), regions, region_of_basin[:-1] if n_basins else region_of_basin[:0]
+            basins=tuple(sorted(int(b) for b in members[region_id - 1]))))
+    return labels.astype(np.int32), regions, region_of_basin[:-1]
 
 
 def recount_cells(regions, labels, resolution):
@@ -301,21 +309,45 @@ def recount_cells(regions, labels, resolution):
                     area_m2=float(n_cells[region.id] * resolution ** 2)) for region in regions]
 
 
-def clearest_cell_of(working, mode, distance_m, labels, region_id):
-    """The region's map cell farthest from obstacles in (or nearest to) a working cell.
+def region_centre_cells(working, modes, distance_m, labels):
+    """The centre of each region: its free map cell farthest from obstacles in its mode's working cell.
 
-    The region centre is thereby always a free cell of the region, also where
-    clutter, which the mean-shift looks through, covers the mode's working cell.
+    Where the mode's working cell holds no free cell of the region (clutter,
+    which the mean-shift looks through, covers it, or a sliver), the
+    region's free cell nearest to the mode stands in, so a centre is always
+    a free cell of its region. One pass over the labelled cells for all regions.
+
+    Parameters
+    ----------
+    working : WorkingGrid
+    modes : ndarray of int64, shape (n_regions,)
+        Flat working-grid index of region ``k``'s mode at ``k - 1``.
+    distance_m : ndarray of float64
+        Distance of each map cell to the nearest obstacle (0 off free space).
+    labels : ndarray of int32
+        Region labels at the map's resolution.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_regions,)
+        Flat map index of each region's centre.
     """
-    factor = working.factor
-    mode_row, mode_col = divmod(int(mode), working.shape[1])
-    height, width = labels.shape
-    for margin in range(0, max(height, width) + 1, factor):
-        r0, c0 = max(mode_row * factor - margin, 0), max(mode_col * factor - margin, 0)
-        r1 = min(mode_row * factor + factor + margin, height)
-        c1 = min(mode_col * factor + factor + margin, width)
-        block = np.where(labels[r0:r1, c0:c1] == region_id, distance_m[r0:r1, c0:c1], -1.0)
-        if block.size and block.max() > 0:
-            r, c = np.unravel_index(int(np.argmax(block)), block.shape)
-            return float(r0 + r), float(c0 + c)
-    raise ValueError(f"region {region_id} has no free cell")
+    factor, width = working.factor, labels.shape[1]
+    if len(modes) == 0:
+        return np.zeros(0, dtype=np.int64)
+    mode_row, mode_col = np.divmod(np.asarray(modes, dtype=np.int64), working.shape[1])
+    cells = np.flatnonzero((labels.ravel() > 0) & (distance_m.ravel() > 0))
+    region = labels.ravel()[cells].astype(np.int64) - 1
+    rows, cols = np.divmod(cells, width)
+    # Blocks' cells first, farthest from obstacles first; then the others, nearest the mode first.
+    in_block = (rows // factor == mode_row[region]) & (cols // factor == mode_col[region])
+    half = (factor - 1) / 2.0
+    away = np.hypot(rows - (mode_row[region] * factor + half), cols - (mode_col[region] * factor + half))
+    key = np.where(in_block, -distance_m.ravel()[cells], away)
+    order = np.lexsort((cells, key, ~in_block, region))
+    first = order[np.r_[True, region[order][1:] != region[order][:-1]]]
+    centre = np.full(len(modes), -1, dtype=np.int64)
+    centre[region[first]] = cells[first]
+    if np.any(centre < 0):
+        raise ValueError(f"region {int(np.flatnonzero(centre < 0)[0]) + 1} has no free cell")
+    return centre

@@ -473,3 +473,50 @@ def label_pieces(labels):
                             queue[tail] = j
                             tail += 1
     return piece.reshape(height, width), count
+
+
+@njit(cache=True)
+def row_extents(labels):
+    """The first and last column of every label (>= 0) on every row it occupies.
+
+    Returns
+    -------
+    start : ndarray of int64, shape (n_labels + 1,)
+        Label ``k``'s rows are entries ``start[k]:start[k + 1]``, rows ascending.
+    rows, first, last : ndarray of int64
+    """
+    height, width = labels.shape
+    n_labels = 0
+    for r in range(height):
+        for c in range(width):
+            if labels[r, c] + 1 > n_labels:
+                n_labels = labels[r, c] + 1
+    seen = np.full(n_labels, -1, dtype=np.int64)  # the last row each label was seen on
+    count = np.zeros(n_labels + 1, dtype=np.int64)
+    for r in range(height):
+        for c in range(width):
+            a = labels[r, c]
+            if a >= 0 and seen[a] != r:
+                seen[a] = r
+                count[a + 1] += 1
+    start = np.cumsum(count)
+    total = start[n_labels]
+    rows = np.empty(total, dtype=np.int64)
+    first = np.empty(total, dtype=np.int64)
+    last = np.empty(total, dtype=np.int64)
+    slot = np.full(n_labels, -1, dtype=np.int64)
+    fill = start[:-1].copy()
+    seen[:] = -1
+    for r in range(height):
+        for c in range(width):
+            a = labels[r, c]
+            if a < 0:
+                continue
+            if seen[a] != r:
+                seen[a] = r
+                slot[a] = fill[a]
+                fill[a] += 1
+                rows[slot[a]] = r
+                first[slot[a]] = c
+            last[slot[a]] = c
+    return start, rows, first, last

@@ -588,3 +588,36 @@ def flat_density(bandwidth):
         cols = np.arange(-half, half + 1)
         total += float(np.sum(1.0 - (dr * dr + cols * cols) / float(bandwidth * bandwidth)))
     return total
+
+
+@njit(cache=True)
+def paths_through(marked, next_cell, steps):
+    """``marked`` cells and every cell whose convergence path passes through one of them.
+
+    Cells are settled by increasing ``steps`` (a counting sort), each after
+    its successor, which is one step nearer the mode: one pass whatever the
+    length of the paths.
+    """
+    n = marked.shape[0]
+    longest = 0
+    for i in range(n):
+        if steps[i] > longest:
+            longest = steps[i]
+    start = np.zeros(longest + 2, dtype=np.int64)
+    for i in range(n):
+        if steps[i] > 0:
+            start[steps[i] + 1] += 1
+    for k in range(1, longest + 2):
+        start[k] += start[k - 1]
+    order = np.empty(start[longest + 1], dtype=np.int64)
+    fill = start.copy()
+    for i in range(n):
+        if steps[i] > 0:
+            order[fill[steps[i]]] = i
+            fill[steps[i]] += 1
+    touched = marked.copy()
+    for k in range(order.shape[0]):
+        i = order[k]
+        if touched[next_cell[i]]:
+            touched[i] = True
+    return touched
