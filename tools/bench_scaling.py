@@ -364,6 +364,18 @@ def check_targets(rows):
     return checks
 
 
+def _code_version():
+    """The checkout's commit, marked when segmap/ has changes on top of it."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "segmap"], cwd=ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + (" + changes" if dirty else "")
+
+
 def _load_average():
     try:
         return f"{os.getloadavg()[0]:.1f}"
@@ -566,8 +578,9 @@ def main(argv=None):
         print(f"  {result:<12} {text}" + (f"  [{detail}]" if detail else ""))
     if args.plot:
         config = CONFIG.relative_to(ROOT) if CONFIG.exists() else "defaults"
-        write_plot(rows, args.plot, f"segment() seconds per Mpx, {config}, {os.cpu_count()} cores, "
-                                    f"load average {load_before} to {_load_average()}")
+        write_plot(rows, args.plot, f"segment() seconds per Mpx, {config}, code {_code_version()}, "
+                                    f"{os.cpu_count()} cores, load average {load_before} to "
+                                    f"{_load_average()}")
         print(f"plot: {args.plot}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -77,6 +77,7 @@ def install_maoris(folder):
         if not list(package.glob("maoris_py.*.so")):
             command = [sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
                        "--no-deps", "--only-binary=:all:", "--python-version", "3.10",
+                       "--timeout", "30", "--retries", "1",
                        "--upgrade", "--target", str(folder), MAORIS_REQUIREMENT]
             try:
                 done = subprocess.run(command, capture_output=True, text=True, timeout=600)
