@@ -119,8 +119,8 @@ def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lamb
 def _coarse_regions(mean_shift, partition, shape):
     """Region (root basin) of each working cell, -1 for none or a dropped region."""
     roots = partition.roots()
-    root = np.where(partition.dropped[roots], -1, roots)
-    return np.append(root, -1)[mean_shift.basin_of_cell].reshape(shape)
+    root = np.where(partition.dropped[roots], -1, roots).astype(np.int32)
+    return np.append(root, np.int32(-1))[mean_shift.basin_of_cell].reshape(shape)
 
 
 def segment(grid, params=None):
@@ -152,14 +152,10 @@ def segment(grid, params=None):
     lap("mean_shift")
 
     passable = passable_cells(grid, params)
-    distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     # The stages judge widths without clutter, which would otherwise put a
     # saddle beside every table and noise pixel.
     open_space = ~working.map_obstacle
-    if np.array_equal(open_space, passable):
-        distance = distance_m / grid.resolution
-    else:
-        distance = distance_to_false(np.ascontiguousarray(open_space))
+    distance = distance_to_false(np.ascontiguousarray(open_space))
     # With label_clutter the fill also crosses clutter (furniture, unobserved specks): its cells
     # are then labelled with their room.
     labelled = open_space | passable if params.label_clutter else passable
@@ -189,6 +185,15 @@ def segment(grid, params=None):
 
     keep_regions_whole(basin_labels, partition, fillable if params.fill else None,
                        distance if params.fill_order == "clearance" else None)
+    del fillable
+    # The distance paths keep to is to every obstacle, clutter included; computed only now,
+    # so the two full-size distances are never held at once.
+    if np.array_equal(open_space, passable):
+        distance *= grid.resolution
+        distance_m = distance
+    else:
+        del distance
+        distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")

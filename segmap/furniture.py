@@ -34,8 +34,7 @@ import numpy as np
 
 from .clearance import remove_small_components
 from .geometry import RowExtents, cell_corners, convex_hull, opening, within
-from .kernels.labels import border_cells
-from .regions import largest_pieces
+from .kernels.labels import border_cells, label_pieces
 
 
 def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
@@ -101,10 +100,32 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
     taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
     out = labels.astype(np.int32, copy=True)
     out[taken] = claim[taken]
-    # A claimed piece that touches no cell of its region (another region or a
-    # sliver lies between) is not that region's furniture.
-    out[taken & ~largest_pieces(out)] = 0
+    out[taken & ~touching_their_region(out, taken)] = 0
     return out
+
+
+def touching_their_region(labels, claimed):
+    """Claimed cells in a piece (8-connected, one label) that touches an unclaimed cell of its label.
+
+    A claimed piece that touches no cell of its region (another region or a
+    sliver lies between) is not that region's furniture.
+    """
+    pieces, count = label_pieces(np.where(claimed, labels, -1).astype(np.int32))
+    if count == 0:
+        return claimed
+    height, width = labels.shape
+    cells = np.flatnonzero(claimed)
+    rows, cols = np.divmod(cells, width)
+    own = labels.ravel()[cells]
+    attached = np.zeros(count + 1, dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            r, c = rows + dr, cols + dc
+            inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+            r, c = np.where(inside, r, 0), np.where(inside, c, 0)
+            touches = inside & (labels[r, c] == own) & ~claimed[r, c]
+            attached[pieces.ravel()[cells[touches]]] = True
+    return claimed & attached[pieces]
 
 
 def near_other_region(labels, margin):

@@ -13,10 +13,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
+from .errors import SegmapError
 from .kernels.labels import distance_to_false
 from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
                                 flat_density, flatten_plateaus, fuse_modes, kernel_density,
-                                mean_shift_successors, paths_through, resolve_chains)
+                                mean_shift_successors, paths_through, resolve_chains,
+                                squared_prefix_sums)
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,13 +29,13 @@ class MeanShift:
     ----------
     bandwidth_cells : int
         The bandwidth b in working cells.
-    next_cell : ndarray of int64, shape (Hc * Wc,)
+    next_cell : ndarray of int32, shape (Hc * Wc,)
         Successor of each working cell (flat index; itself for a mode,
         negative where there is none). Chains of successors are the
         convergence paths; a fused mode's successor is the mode it fused into.
     density : ndarray of float64, shape (Hc * Wc,)
         Kernel clearance density of each safe cell.
-    steps : ndarray of int64, shape (Hc * Wc,)
+    steps : ndarray of int32, shape (Hc * Wc,)
         Shifts from each cell to its basin's mode, -1 where it has none.
     basin_of_cell : ndarray of int32, shape (Hc * Wc,)
         Basin index of each working cell, -1 for none.
@@ -77,21 +79,30 @@ def run_mean_shift(working, params):
     epsilon = params.epsilon / working.resolution
     clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
     safe = np.ascontiguousarray(working.safe)
+    if safe.size >= 2 ** 31 - 1:
+        raise SegmapError(f"the working grid of {safe.shape[0]} x {safe.shape[1]} cells is too "
+                          "large; set a coarser working_resolution")
     prefix = clearance_prefix_sums(clearance, safe)
     # A cell whose disc is safe with D~ = 1 wherever the kernel weighs (its rim, at the
     # bandwidth, weighs nothing) has the highest density there is: it is on a flat top, where
     # the shifts vanish, and flatten_plateaus gives it its successor instead.
     depth = distance_to_false(safe & (clearance >= 1.0))
     on_top = depth >= bandwidth
+    flat_top_cells = int(np.count_nonzero(on_top))
     moving = np.flatnonzero(safe.ravel() & ~on_top.ravel())
-    density = kernel_density(safe, prefix, bandwidth, moving)
+    density = kernel_density(safe, prefix, squared_prefix_sums(clearance, safe), bandwidth, moving)
     density[on_top.ravel()] = flat_density(bandwidth)
     next_cell = mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon,
                                       params.weighting == "literal", moving)
+    # Full-size scratch goes as soon as it is used: the peak memory is what large maps pay.
+    del prefix, moving
     hops = 0
-    if on_top.any():
+    if flat_top_cells:
         top_label, _ = ndimage.label(on_top, structure=np.ones((3, 3), dtype=bool))
-        hops = flatten_plateaus(next_cell, top_label.astype(np.int32), depth, bandwidth)
+        del on_top
+        hops = flatten_plateaus(next_cell, top_label, depth, bandwidth)
+        del top_label
+    del depth
     # A flat top's hops are not shifts: the cap on shifts stays what it was.
     root, steps = resolve_chains(next_cell, density, params.max_iterations + hops)
 
@@ -102,7 +113,7 @@ def run_mean_shift(working, params):
         "safe_cells": int(np.count_nonzero(safe)),
         "isolated_cells": int(np.count_nonzero(root == ISOLATED)),
         "not_converged_cells": int(np.count_nonzero(root == NOT_CONVERGED)),
-        "flat_top_cells": int(np.count_nonzero(on_top)),
+        "flat_top_cells": flat_top_cells,
         "modes_before_fusion": int(modes.shape[0]),
         "basins": int(standing.shape[0]),
         "max_steps": int(steps.max()) if steps.size else 0,
@@ -136,25 +147,46 @@ def rerun_within(mean_shift, working, params, cells):
     inside = _with_paths_through(mean_shift, cells.ravel() & working.safe.ravel())
     if not inside.any():
         return mean_shift
-    confined = replace(working, safe=working.safe & inside.reshape(working.shape))
-    local = run_mean_shift(confined, params)
+    # The confined cells alone take part, so the mean-shift runs on their bounding box only:
+    # cells beyond it are not safe for it either way.
+    height, width = working.shape
+    safe_inside = working.safe & inside.reshape(working.shape)
+    rows = np.flatnonzero(safe_inside.any(axis=1))
+    cols = np.flatnonzero(safe_inside.any(axis=0))
+    box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+    local = run_mean_shift(replace(working, obstacle=working.obstacle[box],
+                                   clearance=working.clearance[box], safe=safe_inside[box]), params)
+    box_width = cols[-1] + 1 - cols[0]
+
+    def in_grid(flat):  # flat indices of the box -> of the grid; codes below 0 stay
+        r, c = np.divmod(flat, box_width)
+        return np.where(flat >= 0, (r + rows[0]) * width + c + cols[0], flat)
+
+    box_cells = (np.arange(rows[0], rows[-1] + 1)[:, None] * width
+                 + np.arange(cols[0], cols[-1] + 1)[None, :]).ravel()
+    changed = inside[box_cells]
+    cells_changed = box_cells[changed]
+    local_mode = in_grid(local.basin_mode)
     kept = np.flatnonzero(~inside[mean_shift.basin_mode])
-    modes = np.concatenate([mean_shift.basin_mode[kept], local.basin_mode])
+    modes = np.concatenate([mean_shift.basin_mode[kept], local_mode])
     order = np.argsort(modes, kind="stable")
     new_id = np.empty(modes.shape[0], dtype=np.int32)
     new_id[order] = np.arange(modes.shape[0], dtype=np.int32)
     old_to_new = np.full(mean_shift.n_basins + 1, -1, dtype=np.int32)  # index -1 -> -1
     old_to_new[kept] = new_id[:kept.shape[0]]
     local_to_new = np.append(new_id[kept.shape[0]:], np.int32(-1))
-    basin_of_cell = np.where(inside, local_to_new[local.basin_of_cell],
-                             old_to_new[mean_shift.basin_of_cell]).astype(np.int32)
+    basin_of_cell = old_to_new[mean_shift.basin_of_cell]
+    basin_of_cell[cells_changed] = local_to_new[local.basin_of_cell[changed]]
+    next_cell, density, steps = (mean_shift.next_cell.copy(), mean_shift.density.copy(),
+                                 mean_shift.steps.copy())
+    next_cell[cells_changed] = in_grid(local.next_cell[changed])
+    density[cells_changed] = local.density[changed]
+    steps[cells_changed] = local.steps[changed]
     stats = {**mean_shift.stats, "basins": int(modes.shape[0]),
-             "rerun_cells": int(np.count_nonzero(confined.safe))}
-    return MeanShift(bandwidth_cells=mean_shift.bandwidth_cells,
-                     next_cell=np.where(inside, local.next_cell, mean_shift.next_cell),
-                     density=np.where(inside, local.density, mean_shift.density),
-                     steps=np.where(inside, local.steps, mean_shift.steps),
-                     basin_of_cell=basin_of_cell, basin_mode=modes[order], stats=stats)
+             "rerun_cells": int(np.count_nonzero(safe_inside))}
+    return MeanShift(bandwidth_cells=mean_shift.bandwidth_cells, next_cell=next_cell,
+                     density=density, steps=steps, basin_of_cell=basin_of_cell,
+                     basin_mode=modes[order], stats=stats)
 
 
 def _with_paths_through(mean_shift, cells):

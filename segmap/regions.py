@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .kernels.fill import clearance_fill, geodesic_fill
-from .kernels.labels import border_saddles, label_maxima, label_pieces
+from .kernels.labels import border_saddles, label_maxima, label_pieces, nearest_cells
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ def largest_pieces(labels):
     Ties between pieces of one label go to the piece whose first cell comes
     first in raster order.
     """
-    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32))
+    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32, copy=False))
     if count == 0:
         return np.zeros(labels.shape, dtype=bool)
     flat = pieces.ravel()
@@ -125,8 +125,11 @@ def keep_regions_whole(basin_labels, partition, fillable=None, distance=None):
         Number of cells cleared.
     """
     roots = partition.roots()
-    region = np.append(np.where(partition.dropped[roots], -1, roots), -1)[basin_labels]
-    stray = (region >= 0) & ~largest_pieces(region + 1)
+    region = np.append(np.where(partition.dropped[roots], -1, roots), -1).astype(np.int32)
+    region = region[basin_labels]
+    region += 1
+    stray = (region > 0) & ~largest_pieces(region)
+    del region
     cleared = int(np.count_nonzero(stray))
     if cleared:
         basin_labels[stray] = -1
@@ -299,7 +302,7 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
             max_clearance=float(max_clear[region_id - 1]),
             max_clearance_m=float(max_dist[region_id - 1]),
             basins=tuple(sorted(int(b) for b in members[region_id - 1]))))
-    return labels.astype(np.int32), regions, region_of_basin[:-1]
+    return labels.astype(np.int32, copy=False), regions, region_of_basin[:-1]
 
 
 def recount_cells(regions, labels, resolution):
@@ -332,22 +335,29 @@ def region_centre_cells(working, modes, distance_m, labels):
     ndarray of int64, shape (n_regions,)
         Flat map index of each region's centre.
     """
-    factor, width = working.factor, labels.shape[1]
-    if len(modes) == 0:
+    factor, (height, width) = working.factor, labels.shape
+    n = len(modes)
+    if n == 0:
         return np.zeros(0, dtype=np.int64)
     mode_row, mode_col = np.divmod(np.asarray(modes, dtype=np.int64), working.shape[1])
-    cells = np.flatnonzero((labels.ravel() > 0) & (distance_m.ravel() > 0))
-    region = labels.ravel()[cells].astype(np.int64) - 1
-    rows, cols = np.divmod(cells, width)
-    # Blocks' cells first, farthest from obstacles first; then the others, nearest the mode first.
-    in_block = (rows // factor == mode_row[region]) & (cols // factor == mode_col[region])
-    half = (factor - 1) / 2.0
-    away = np.hypot(rows - (mode_row[region] * factor + half), cols - (mode_col[region] * factor + half))
-    key = np.where(in_block, -distance_m.ravel()[cells], away)
-    order = np.lexsort((cells, key, ~in_block, region))
-    first = order[np.r_[True, region[order][1:] != region[order][:-1]]]
-    centre = np.full(len(modes), -1, dtype=np.int64)
-    centre[region[first]] = cells[first]
+    # Each mode's block of factor x factor map cells, in raster order (argmax keeps the first).
+    offsets = np.arange(factor)
+    rows = np.minimum(mode_row[:, None, None] * factor + offsets[None, :, None], height - 1)
+    cols = np.minimum(mode_col[:, None, None] * factor + offsets[None, None, :], width - 1)
+    rows, cols = np.broadcast_arrays(rows, cols)
+    region = np.arange(1, n + 1)[:, None, None]
+    score = np.where((labels[rows, cols] == region) & (distance_m[rows, cols] > 0),
+                     distance_m[rows, cols], -1.0).reshape(n, -1)
+    pick = np.argmax(score, axis=1)
+    centre = (rows.reshape(n, -1)[np.arange(n), pick] * width
+              + cols.reshape(n, -1)[np.arange(n), pick]).astype(np.int64)
+    missing = score[np.arange(n), pick] <= 0
+    if missing.any():
+        half = (factor - 1) / 2.0
+        nearest = nearest_cells(np.ascontiguousarray(labels, dtype=np.int32), distance_m > 0,
+                                (mode_row * factor + half).astype(np.float64),
+                                (mode_col * factor + half).astype(np.float64), missing)
+        centre[missing] = nearest[missing]
     if np.any(centre < 0):
         raise ValueError(f"region {int(np.flatnonzero(centre < 0)[0]) + 1} has no free cell")
     return centre

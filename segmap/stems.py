@@ -21,7 +21,8 @@ Bormann precision 97.6 -> 97.5; the second grouping costs Freiburg101 about
 import numpy as np
 
 from .geometry import elongation
-from .kernels.labels import distance_within_labels, label_maxima, label_pieces
+from .kernels.labels import (compare_to_label_values, distance_within_labels, label_maxima,
+                             label_pieces)
 
 
 def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
@@ -61,10 +62,12 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
     n_regions = int(labels.max()) + 1
     sizes = np.bincount(labels[labelled], minlength=n_regions)
     widest = label_maxima(clearance, labels + 1, n_regions)[1:]
-    radius = np.append(ratio * np.maximum(widest, 0.0), 0.0)[labels]  # label -1 -> 0
-    inside = distance_within_labels(labels, np.zeros(labels.shape, dtype=bool), True)
-    centres = labelled & (inside > radius)
-    body = labelled & (distance_within_labels(labels, centres, False) <= radius)
+    radius = ratio * np.maximum(widest, 0.0)
+    centres = compare_to_label_values(
+        distance_within_labels(labels, np.zeros(labels.shape, dtype=bool), True), labels, radius, True)
+    body = compare_to_label_values(distance_within_labels(labels, centres, False), labels, radius,
+                                   False)
+    del centres
     body_sizes = np.bincount(labels[body], minlength=n_regions)
     eligible = (sizes >= 2 * min_cells) & (body_sizes >= min_cells)
     thin = labelled & ~body & np.append(eligible, False)[labels]

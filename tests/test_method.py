@@ -8,7 +8,7 @@ from scipy.optimize import linear_sum_assignment
 from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density
+from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density, squared_prefix_sums
 from segmap.params import Params, resolve_params
 
 from invariants import assert_paths_converge_along_clear_segments
@@ -135,7 +135,8 @@ def test_density_kernel_matches_a_direct_sum():
     safe = rng.random((30, 40)) > 0.2
     clearance = rng.random((30, 40))
     b = 5
-    fast = kernel_density(safe, clearance_prefix_sums(clearance, safe), b,
+    fast = kernel_density(safe, clearance_prefix_sums(clearance, safe),
+                          squared_prefix_sums(clearance, safe), b,
                           np.flatnonzero(safe)).reshape(safe.shape)
     rows, cols = np.mgrid[:30, :40]
     for r, c in [(0, 0), (10, 17), (29, 39), (15, 3)]:
@@ -269,8 +270,9 @@ def test_the_flat_top_density_is_that_of_a_clear_disc(b):
     from segmap.kernels.meanshift import flat_density
 
     safe = np.ones((2 * b + 3, 2 * b + 3), dtype=bool)
-    density = kernel_density(safe, clearance_prefix_sums(np.ones(safe.shape), safe), b,
-                             np.flatnonzero(safe)).reshape(safe.shape)
+    ones = np.ones(safe.shape)
+    density = kernel_density(safe, clearance_prefix_sums(ones, safe), squared_prefix_sums(ones, safe),
+                             b, np.flatnonzero(safe)).reshape(safe.shape)
     assert flat_density(b) == pytest.approx(density[b + 1, b + 1], rel=1e-12)
     assert density.max() == pytest.approx(flat_density(b), rel=1e-12)
 

@@ -42,7 +42,8 @@ def distance_to_false(mask):
     # Along the columns a binary image needs no lower envelope: the distance
     # to the nearest False cell above and below, swept row by row over a
     # block of columns at a time, which reads the image in memory order.
-    column = np.empty((height, width))
+    # Whole numbers of cells, exact in float32, which halves this scratch array.
+    column = np.empty((height, width), dtype=np.float32)
     block = 64
     for b in prange((width + block - 1) // block):
         c0 = b * block
@@ -80,7 +81,8 @@ def distance_to_false(mask):
         f[0] = 0.0
         f[w2 - 1] = 0.0
         for c in range(width):
-            f[c + 1] = column[r, c] * column[r, c]
+            g = np.float64(column[r, c])
+            f[c + 1] = g * g
         _lower_envelope(f, w2, out, v, z)
         for c in range(width):
             dist[r, c] = np.sqrt(out[c + 1])
@@ -351,7 +353,7 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
         ``inf`` where a label holds no seed (and its edges are none).
     """
     height, width = labels.shape
-    column = np.empty((height, width))
+    column = np.empty((height, width), dtype=np.float32)  # whole numbers of cells, or _INF
     edge = 0.0 if edges_are_seeds else _INF
     # Down the columns, then up, each within runs of one label; a block of columns at a
     # time, row by row, reads the image in memory order.
@@ -416,7 +418,7 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
                 positions[count] = start
                 count += 1
             for x in range(start, c):
-                g = column[r, x]
+                g = np.float64(column[r, x])
                 if g < _INF:
                     f[x + 1] = g * g
                     positions[count] = x + 1
@@ -446,7 +448,7 @@ def label_pieces(labels):
     n = height * width
     flat = labels.ravel()
     piece = np.zeros(n, dtype=np.int32)
-    queue = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int32)
     count = 0
     for start in range(n):
         if flat[start] < 0 or piece[start] != 0:
@@ -520,3 +522,55 @@ def row_extents(labels):
                 first[slot[a]] = c
             last[slot[a]] = c
     return start, rows, first, last
+
+
+@njit(cache=True)
+def nearest_cells(labels, usable, target_rows, target_cols, wanted):
+    """For each wanted label (1..n), its usable cell nearest a target point (lowest index among equals).
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+    usable : ndarray of bool, shape (H, W)
+    target_rows, target_cols : ndarray of float64, shape (n,)
+        Label ``k``'s target point at ``k - 1``.
+    wanted : ndarray of bool, shape (n,)
+
+    Returns
+    -------
+    ndarray of int64, shape (n,)
+        Flat index of the cell, -1 where a wanted label has no usable cell
+        (and for the labels not wanted).
+    """
+    height, width = labels.shape
+    n = wanted.shape[0]
+    best = np.full(n, -1, dtype=np.int64)
+    best_d = np.full(n, np.inf)
+    for r in range(height):
+        for c in range(width):
+            k = labels[r, c]
+            if k < 1 or k > n or not wanted[k - 1] or not usable[r, c]:
+                continue
+            d = (r - target_rows[k - 1]) ** 2 + (c - target_cols[k - 1]) ** 2
+            if d < best_d[k - 1]:
+                best_d[k - 1] = d
+                best[k - 1] = r * width + c
+    return best
+
+
+@njit(cache=True, parallel=True)
+def compare_to_label_values(values, labels, thresholds, above):
+    """``values > thresholds[label]`` (``above``) or ``values <= thresholds[label]`` per labelled cell.
+
+    False where a cell has no label (below 0). The same as indexing
+    ``thresholds`` by ``labels`` and comparing, without the full-size
+    array of thresholds that would take.
+    """
+    height, width = labels.shape
+    out = np.zeros((height, width), dtype=np.bool_)
+    for r in prange(height):
+        for c in range(width):
+            k = labels[r, c]
+            if k >= 0:
+                out[r, c] = values[r, c] > thresholds[k] if above else values[r, c] <= thresholds[k]
+    return out

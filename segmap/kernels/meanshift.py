@@ -31,7 +31,7 @@ STEP_COLS = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
 
 @njit(cache=True, parallel=True)
 def clearance_prefix_sums(clearance, safe):
-    """Row-wise prefix sums of w, w*col and w*col^2, w = D~ on safe cells and 0 elsewhere.
+    """Row-wise prefix sums of w and w*col, w = D~ on safe cells and 0 elsewhere.
 
     Both the density and the shifts read their disc sums from these, one
     subtraction per row of the disc. Shape (H, W + 1) each.
@@ -39,20 +39,30 @@ def clearance_prefix_sums(clearance, safe):
     height, width = safe.shape
     pw = np.zeros((height, width + 1))
     pwc = np.zeros((height, width + 1))
-    pwcc = np.zeros((height, width + 1))
     for r in prange(height):
         sw = 0.0
         swc = 0.0
-        swcc = 0.0
         for c in range(width):
             w = clearance[r, c] if safe[r, c] else 0.0
             sw += w
             swc += w * c
-            swcc += w * c * c
             pw[r, c + 1] = sw
             pwc[r, c + 1] = swc
+    return pw, pwc
+
+
+@njit(cache=True, parallel=True)
+def squared_prefix_sums(clearance, safe):
+    """Row-wise prefix sums of w*col^2, for the density only (so it can go once that is done)."""
+    height, width = safe.shape
+    pwcc = np.zeros((height, width + 1))
+    for r in prange(height):
+        swcc = 0.0
+        for c in range(width):
+            w = clearance[r, c] if safe[r, c] else 0.0
+            swcc += w * c * c
             pwcc[r, c + 1] = swcc
-    return pw, pwc, pwcc
+    return pwcc
 
 
 @njit(cache=True)
@@ -252,14 +262,14 @@ def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, 
 
     Returns
     -------
-    next_cell : ndarray of int64, shape (H * W,)
+    next_cell : ndarray of int32, shape (H * W,)
         Flat index of each listed cell's successor; itself for a mode, or
         ``ISOLATED``; ``NOT_SAFE`` for every other cell.
     """
     height, width = safe.shape
-    pw, pwc, _ = prefix
+    pw, pwc = prefix
     halfwidths = _halfwidth_table(bandwidth)
-    next_cell = np.full(height * width, NOT_SAFE, dtype=np.int64)
+    next_cell = np.full(height * width, NOT_SAFE, dtype=np.int32)
     for k in prange(cells.shape[0]):
         i = cells[k]
         r = i // width
@@ -280,14 +290,17 @@ def _halfwidth_table(radius):
 
 
 @njit(cache=True, parallel=True)
-def kernel_density(safe, prefix, bandwidth, cells):
+def kernel_density(safe, prefix, squares, bandwidth, cells):
     """Clearance-weighted Epanechnikov density of the given safe cells (eq. 3 with weights).
 
     f(p) = sum over safe u with |u - p| <= b of D~(u) (1 - |u - p|^2 / b^2),
     unnormalised, for the flat indices ``cells``; 0 on every other cell.
+    ``prefix`` and ``squares`` are :func:`clearance_prefix_sums` and
+    :func:`squared_prefix_sums`.
     """
     height, width = safe.shape
-    pw, pwc, pwcc = prefix
+    pw, pwc = prefix
+    pwcc = squares
     halfwidths = _halfwidth_table(bandwidth)
     b2 = float(bandwidth * bandwidth)
     density = np.zeros(height * width)
@@ -320,17 +333,17 @@ def resolve_chains(next_cell, density, max_iterations):
 
     Returns
     -------
-    root : ndarray of int64
+    root : ndarray of int32
         Flat index of each cell's mode, or ``NOT_SAFE``, ``ISOLATED``,
         ``NOT_CONVERGED``.
-    steps : ndarray of int64
+    steps : ndarray of int32
         Number of shifts from each cell to its mode (-1 where there is none).
     """
     n = next_cell.shape[0]
-    root = np.full(n, NOT_SAFE, dtype=np.int64)
-    steps = np.full(n, -1, dtype=np.int64)
+    root = np.full(n, NOT_SAFE, dtype=np.int32)
+    steps = np.full(n, -1, dtype=np.int32)
     state = np.zeros(n, dtype=np.int8)  # 0 unseen, 1 on the current chain, 2 done
-    chain = np.empty(n, dtype=np.int64)
+    chain = np.empty(n, dtype=np.int32)
     for start in range(n):
         if next_cell[start] == NOT_SAFE or state[start] == 2:
             continue
@@ -421,7 +434,7 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth):
     """
     height, width = safe.shape
     m = modes.shape[0]
-    slot = np.full(height * width, -1, dtype=np.int64)
+    slot = np.full(height * width, -1, dtype=np.int32)
     for k in range(m):
         slot[modes[k]] = k
     order = np.argsort(-density[modes], kind="mergesort")
@@ -517,7 +530,7 @@ def flatten_plateaus(next_cell, top_label, centrality, bandwidth):
 
     Parameters
     ----------
-    next_cell : ndarray of int64, shape (H * W,)
+    next_cell : ndarray of int32, shape (H * W,)
         Successors, set here for the flat-top cells.
     top_label : ndarray of int32, shape (H, W)
         Component (1..n) of each flat-top cell (8-connected), 0 elsewhere.
@@ -545,8 +558,8 @@ def flatten_plateaus(next_cell, top_label, centrality, bandwidth):
             centre[k] = i
     reach = max(1, int(np.floor(bandwidth / np.sqrt(2.0))))
     # One wave from every centre; hub[i] is the cell's nearest ancestor on a hub level.
-    hub = np.full(n, -1, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int64)
+    hub = np.full(n, -1, dtype=np.int32)
+    queue = np.empty(n, dtype=np.int32)
     tail = 0
     for k in range(1, n_components + 1):
         hub[centre[k]] = centre[k]
@@ -609,7 +622,7 @@ def paths_through(marked, next_cell, steps):
             start[steps[i] + 1] += 1
     for k in range(1, longest + 2):
         start[k] += start[k - 1]
-    order = np.empty(start[longest + 1], dtype=np.int64)
+    order = np.empty(start[longest + 1], dtype=np.int32)
     fill = start.copy()
     for i in range(n):
         if steps[i] > 0:
