@@ -11,6 +11,10 @@ over combined label keys), never by looping over pixels:
   IoU of the matches, the F1 of matches at IoU >= 0.5, and the adjusted Rand
   index over the ground truth's free pixels.
 
+Besides these, :func:`label_change` compares two segmentations of one map
+(the share of cells whose region changes, regions matched one to one), to
+measure how much a perturbation of the map moves the result.
+
 The first two reproduce the published evaluation code as described in the
 project's METRICS.md (sections 1.1 and 1.2) so that our figures can stand
 beside the published ones; the third is what we trust.
@@ -740,6 +744,52 @@ def adjusted_rand_index(seg_labels, gt_grey):
     if best == expected:
         return 1.0
     return (index - expected) / (best - expected)
+
+
+def label_change(reference, other):
+    """Share of labelled cells whose region changes between two segmentations of one map.
+
+    The regions of ``other`` are matched one to one to those of ``reference``
+    so that the most cells agree (the Hungarian method on the overlap table);
+    a cell has changed when its label in ``other`` is not the partner of its
+    label in ``reference``: it moved to another region, a region without a
+    partner (a split-off piece, a fused-away one), or in or out of no region.
+    Label values do not matter, only the partitions: renumbering gives 0.
+
+    Used to measure how much a perturbation of the map (salt noise) moves the
+    segmentation, apart from how either scores against a ground truth.
+
+    Parameters
+    ----------
+    reference, other : ndarray of int, shape (H, W)
+        Label images, 0 = no region.
+
+    Returns
+    -------
+    float
+        Changed cells over the cells labelled in either image, in [0, 1];
+        NaN if neither labels any cell.
+
+    Raises
+    ------
+    SegmapError
+        If the two images differ in size.
+    """
+    reference, other = np.asarray(reference), np.asarray(other)
+    if reference.shape != other.shape:
+        raise SegmapError(f"the two label images differ in size: {reference.shape} and {other.shape}")
+    ref_ids, n_ref = _compact(reference)
+    other_ids, n_other = _compact(other)
+    table = _contingency(ref_ids, n_ref, other_ids, n_other)
+    labelled = int(table.sum() - table[0, 0])
+    if not labelled:
+        return float("nan")
+    overlaps = table[1:, 1:]
+    kept = 0
+    if overlaps.size:
+        rows, cols = linear_sum_assignment(overlaps, maximize=True)
+        kept = int(overlaps[rows, cols].sum())
+    return (labelled - kept) / labelled
 
 
 # --------------------------------------------------------------------------- per map, over maps

@@ -558,3 +558,49 @@ def test_the_ground_truth_scored_as_a_segmentation_is_perfect_except_for_maoris_
     # MAORIS erodes the ground truth by one pixel: five bits of two rooms become zones of their
     # own, which the rooms touch unmatched (measured 0.679)
     assert rows["Freiburg101_scan"]["maoris_mcc"] < 0.7
+
+
+# --------------------------------------------------------------------------- label change
+
+
+def test_label_change_ignores_label_values():
+    labels = perfect_labels()
+    assert ev.label_change(labels, labels) == 0.0
+    assert ev.label_change(labels, np.array([0, 9, 4])[labels]) == 0.0
+
+
+def test_label_change_counts_cells_off_the_one_to_one_partner():
+    labels = perfect_labels()                      # two regions of 400 cells, 20 unlabelled
+    # A split: the left region's lower half (200 cells) becomes a region of its own,
+    # which has no partner left; 200 of the 800 labelled cells change.
+    split = labels.copy()
+    split[10:, :20] = 3
+    assert ev.label_change(labels, split) == pytest.approx(0.25)
+    # Both regions split in two: 400 cells change.
+    assert ev.label_change(labels, over_segmented_labels()) == pytest.approx(0.5)
+    # A fusion: both regions one, so the right one (400 cells) loses its partner.
+    fused = np.where(labels > 0, 1, 0)
+    assert ev.label_change(labels, fused) == pytest.approx(0.5)
+    # The matching maximises agreement, whichever way round: the big piece keeps the partner.
+    moved = labels.copy()
+    moved[:3, :20] = 2                             # 60 cells of the left region join the right
+    assert ev.label_change(labels, moved) == pytest.approx(60 / 800)
+    assert ev.label_change(moved, labels) == pytest.approx(60 / 800)
+
+
+def test_label_change_counts_cells_gained_or_lost():
+    labels = perfect_labels()
+    lost = labels.copy()
+    lost[0, :10] = 0                               # 10 cells no longer labelled
+    assert ev.label_change(labels, lost) == pytest.approx(10 / 800)
+    gained = labels.copy()
+    gained[:, 20] = 1                              # the 20 line cells labelled: 820 in either
+    assert ev.label_change(labels, gained) == pytest.approx(20 / 820)
+
+
+def test_label_change_edge_cases():
+    empty = np.zeros((4, 5), dtype=np.int64)
+    assert math.isnan(ev.label_change(empty, empty))
+    assert ev.label_change(empty, np.ones((4, 5), dtype=np.int64)) == 1.0
+    with pytest.raises(SegmapError, match="differ in size"):
+        ev.label_change(empty, np.zeros((5, 4), dtype=np.int64))
