@@ -1,9 +1,13 @@
-"""The ablation table of the README: each step of segmap's pipeline switched off in turn.
+"""The ablation and plateau tables of the README: each step of segmap's pipeline switched off in turn,
+and each swept parameter moved by -30 % and +30 %.
 
 Runs the segmentation in-process on the shared benchmark half (plain and
 furnished maps, scored against the plain ground truth) and prints a Markdown
 table of mean Bormann recall/precision, MAORIS MCC (mean and median), our F1
-and the median seconds per map. `make ablation` runs it.
+and the median seconds per map; then, for every parameter of tools/swept.yaml,
+R and P at -30 %, the preset's value and +30 %, flagged where one of them
+moves by 0.3 points or more (a value on no plateau was fitted to these maps).
+`make ablation` runs it.
 """
 
 import argparse
@@ -17,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tools"))
 
 #: (row name, parameter changes against configs/default.yaml, or a preset file)
 VARIANTS = [
@@ -78,18 +83,47 @@ def summary(results):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--no-plateau", action="store_true", help="the ablation table only")
+    which.add_argument("--plateau-only", action="store_true", help="the plateau table only")
+    parser.add_argument("--swept", type=Path, default=ROOT / "tools" / "swept.yaml",
+                        help="the list of swept parameters (default tools/swept.yaml)")
     args = parser.parse_args()
     if not BENCHMARK.is_dir():
         sys.exit("ablation: ../shared/datasets/ipa_benchmark is absent")
+    if not args.plateau_only:
+        ablation(args.jobs)
+    if not args.no_plateau:
+        plateau(args.jobs, args.swept)
+
+
+def ablation(jobs):
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     print("| variant | plain R / P | plain MCC mean / median | plain F1 | furnished R / P "
           "| furnished MCC mean / median | furnished F1 | s per map (median) |")
     print("|---|---|---|---|---|---|---|---|")
-    with ProcessPoolExecutor(args.jobs) as pool:
+    with ProcessPoolExecutor(jobs) as pool:
         for name, rows in pool.map(score, VARIANTS):
             seconds = statistics.median(r["seconds"] for r in rows["maps"])
             print(f"| {name} | {summary(rows['maps'])} | {summary(rows['maps_furnished'])} "
                   f"| {seconds:.2f} |", flush=True)
+
+
+def plateau(jobs, swept):
+    import loo
+
+    try:
+        sweep = loo.read_sweep(swept, ROOT / "configs" / "default.yaml")
+        stems = sorted(path.stem for path in (BENCHMARK / "ground_truth").glob("*.png"))
+        study = loo.run_study(sweep, stems, jobs=jobs, log=loo.log_stderr, robustness=False,
+                              plateau_only=True, folds=False)
+    except loo.LooError as error:
+        sys.exit(f"ablation: {error}")
+    print(f"\nPlateaus ({len(stems)} maps; R and P in % at -30 % / the preset / +30 %, "
+          f"flagged where one moves by {loo.PLATEAU_POINTS} points or more):\n")
+    print("\n".join(loo.plateau_table(study)))
+    steep = loo.steep(study)
+    print(f"\nNo plateau ({len(steep)} of {len(sweep.grids)} swept): {', '.join(steep) or 'none'}")
 
 
 if __name__ == "__main__":

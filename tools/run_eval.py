@@ -1,4 +1,4 @@
-"""`make eval`: segment the benchmark maps with the default preset and score them.
+"""`make eval`: segment the benchmark maps with the default preset and score them, in and out of sample.
 
 Runs ``segmap segment -c configs/default.yaml --resolution 0.05 --free-above 250``
 on ../shared/datasets/ipa_benchmark/maps and on maps_furnished, scores both
@@ -12,8 +12,20 @@ comparison, and writes under out/eval/:
   ``timings.total``); results.csv also has the pooled Bormann forms and the ARI;
 * plain/<map>.png and furnished/<map>.png: map | ours | ground truth.
 
-It prints the means. All scoring is segmap.evaluation's; this script only
-runs the segmentation and lays out the results.
+The preset was chosen by sweeps on these same maps, so those figures are
+in-sample. Then (tools/loo.py, skipped with --no-loo) every parameter of
+tools/swept.yaml is swept one at a time on every map, each map in turn is
+segmented with the values chosen on the other maps and scored: the
+out-of-sample figures. The same runs give the bins variant
+(maps_trashbins, scored against the plain ground truth), 0.5 % salt noise on
+the plain maps (its scores and the share of labels it changes) and the
+plateau of each swept parameter at -30 % and +30 %. results.md gets these
+tables too; sweep.csv has every run's scores and folds.csv each held-out
+map's.
+
+It prints the means, the out-of-sample figures and how long it took. All
+scoring is segmap.evaluation's; this script only runs the segmentation and
+lays out the results.
 """
 
 import argparse
@@ -31,6 +43,9 @@ from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tools"))
+
+import loo  # noqa: E402
 
 from segmap import evaluation as ev  # noqa: E402
 from segmap.errors import SegmapError  # noqa: E402
@@ -185,7 +200,7 @@ def means_table(results, names):
     return lines
 
 
-def results_markdown(results, names, stems, config, pictures):
+def results_markdown(results, names, stems, config, pictures, extra=()):
     lines = [
         f"# Evaluation on the ipa room-segmentation benchmark ({len(stems)} maps)",
         "",
@@ -209,6 +224,7 @@ def results_markdown(results, names, stems, config, pictures):
         "",
         *means_table(results, names),
         "",
+        *extra,
         "## Per map",
         "",
     ]
@@ -246,12 +262,97 @@ def _csv(value):
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
-def write_report(out, results, stems, config, pictures=()):
-    """Write results.md and results.csv under ``out``; return the means table lines."""
+def write_report(out, results, stems, config, pictures=(), extra=()):
+    """Write results.md and results.csv under ``out``; return the means table lines.
+
+    ``extra`` are Markdown lines placed after the means (the out-of-sample sections).
+    """
     names = {key: name for key, name, _ in METHODS}
-    write_text(out / "results.md", results_markdown(results, names, stems, config, pictures))
+    write_text(out / "results.md", results_markdown(results, names, stems, config, pictures, extra))
     write_text(out / "results.csv", results_csv(results))
     return means_table(results, names)
+
+
+# --------------------------------------------------------------------------- out of sample
+
+
+def out_of_sample_markdown(study, swept):
+    """The leave-one-map-out, robustness, target, plateau and sweep sections of results.md."""
+    table, kept = loo.picks_table(study)
+    lines = [
+        "## Out of sample: leave one map out",
+        "",
+        "The preset was chosen by sweeps on these same maps, so the figures above are in-sample. "
+        "Here each map in turn is held out: every swept parameter's value is chosen on the other "
+        "maps and the held-out map is scored with those choices.",
+        "",
+        *loo.describe(study, swept),
+        "",
+        *loo.headline_table(study),
+        "",
+        "The last row is what a sweep on all the maps would choose today, scored on the same "
+        "maps; the gap between it and the out-of-sample row is what choosing on the scored maps "
+        "gains.",
+        "",
+        "### Per held-out map (R / P in %, MAORIS MCC)",
+        "",
+        *loo.folds_table(study),
+        "",
+        "### Values each fold chose",
+        "",
+        "`·` is the preset's value. A parameter whose choice moves between folds is fitted to "
+        "the maps it is chosen on.",
+        "",
+    ]
+    lines += table if len(table) > 2 else ["Every fold kept every preset value."]
+    if kept and len(table) > 2:
+        lines += ["", "Kept at the preset's value in every fold: " + ", ".join(kept) + "."]
+    lines += [
+        "",
+        "## Robustness: bins and salt noise",
+        "",
+        "Bins: the benchmark's `maps_trashbins`, scored against the plain maps' ground truth. "
+        f"Noise: {100 * loo.SALT_SHARE:g} % of each plain map's free pixels turned occupied "
+        f"(seeded per map, seed {loo.SALT_SEED}), scored against the ground truth; labels changed "
+        "is the share of cells labelled in either segmentation whose region differs from the "
+        "clean segmentation's, regions matched one to one (`segmap.evaluation.label_change`).",
+        "",
+        *loo.robustness_table(study),
+        "",
+        "## Targets of issue 14, out-of-sample",
+        "",
+        *loo.targets_table(study),
+        "",
+        "## Plateaus: each swept parameter at -30 % and +30 %",
+        "",
+        f"R and P (%) at the value below, at and above the preset's (the other parameters at "
+        f"theirs), over all maps; a parameter has a plateau when none of the four moves by "
+        f"{loo.PLATEAU_POINTS} points or more. Booleans and choices show their other value(s).",
+        "",
+        *loo.plateau_table(study),
+        "",
+        "## Sweep: every value, in-sample, and the leave-one-map-out choice",
+        "",
+        "Objective: mean over the maps, plain and furnished, of (R + P + MCC) / 3, on the 0..1 "
+        "scale. The choice row scores each map with the value chosen on the others (this "
+        "parameter alone chosen, the others at the preset's).",
+        "",
+        *loo.sweep_table(study),
+        "",
+    ]
+    return lines
+
+
+def check_in_process(results, study):
+    """Lines naming maps where the in-process preset run scores differently from `segmap segment`."""
+    keys = ("bormann_recall", "bormann_precision", "maoris_mcc")
+    odd = []
+    for method, kind in (("ours_plain", "plain"), ("ours_furnished", "furnished")):
+        for stem, row in zip(study.stems, study.in_sample(kind)):
+            cli = results[method][stem]
+            if any(abs(float(cli[key]) - float(row[key])) > 1e-9 for key in keys):
+                odd.append(f"{kind}/{stem}")
+    return odd
 
 
 # --------------------------------------------------------------------------- main
@@ -262,7 +363,15 @@ def main(argv=None):
     parser.add_argument("--config", type=Path, default=CONFIG, help="preset (default configs/default.yaml)")
     parser.add_argument("--maps", nargs="+", metavar="NAME", help="only these benchmark maps")
     parser.add_argument("--out", type=Path, default=OUT, help="output folder (default out/eval)")
+    parser.add_argument("--swept", type=Path, default=loo.SWEPT,
+                        help="the list of swept parameters (default tools/swept.yaml)")
+    parser.add_argument("--no-loo", action="store_true",
+                        help="in-sample figures only: no sweep, no leave-one-map-out, no robustness")
+    parser.add_argument("-j", "--jobs", type=int, default=2,
+                        help="worker processes of the out-of-sample runs (default 2)")
     args = parser.parse_args(argv)
+    started = time.perf_counter()
+    study = None
     try:
         gt_dir = BENCHMARK / "ground_truth"
         if not gt_dir.is_dir():
@@ -275,10 +384,8 @@ def main(argv=None):
             if unknown:
                 raise EvalError(f"not benchmark maps: {', '.join(unknown)}")
             stems = [stem for stem in stems if stem in args.maps]
-        try:
-            config = args.config.resolve().relative_to(ROOT)
-        except ValueError:
-            config = args.config
+        config, swept = (_relative(path) for path in (args.config, args.swept))
+        sweep = None if args.no_loo else loo.read_sweep(args.swept, args.config)  # fail early
         results, pictures = {}, []
         for method, _, map_folder in METHODS:
             if method == TRUTH:
@@ -295,13 +402,48 @@ def main(argv=None):
             variant = method.removeprefix("ours_")
             write_pictures(args.out, variant, map_dir, seg_dir, stems, gt_dir)
             pictures.append(variant)
-        means = write_report(args.out, results, stems, config, pictures)
-    except (EvalError, SegmapError) as error:
+        extra = []
+        if sweep is not None:
+            print(f"out of sample: {len(sweep.grids)} swept parameters from {swept}", flush=True)
+            study = loo.run_study(sweep, stems, jobs=args.jobs, log=print)
+            odd = check_in_process(results, study)
+            if odd:
+                print("run_eval: warning: the in-process preset runs score differently from "
+                      f"`segmap segment` on {', '.join(odd)}", file=sys.stderr)
+            extra = out_of_sample_markdown(study, swept)
+            if odd:
+                extra += ["**Warning**: the in-process preset runs score differently from "
+                          f"`segmap segment` on {', '.join(odd)}.", ""]
+            write_text(args.out / "sweep.csv", loo.sweep_csv(study))
+            write_text(args.out / "folds.csv", loo.folds_csv(study))
+        took = time.perf_counter() - started
+        runs = f", {study.runner.cases} in-process map runs on {args.jobs} workers" if study else ""
+        extra += [f"make eval took {took / 60:.1f} min{runs}.", ""]
+        means = write_report(args.out, results, stems, config, pictures, extra)
+    except (EvalError, SegmapError, loo.LooError) as error:
         print(f"run_eval: error: {error}", file=sys.stderr)
         return 1
     print(f"\nMeans over {len(stems)} maps (per map in {args.out / 'results.md'}):")
     print("\n".join(means))
+    if study is not None:
+        print("\nOut of sample (leave one map out):")
+        print("\n".join(loo.headline_table(study)))
+        print("\nRobustness:")
+        print("\n".join(loo.robustness_table(study)))
+        print("\nTargets, out-of-sample:")
+        print("\n".join(loo.targets_table(study)))
+        steep = loo.steep(study)
+        print(f"\nNo plateau at +-30 % ({len(steep)} of {len(study.sweep.grids)} swept): "
+              + (", ".join(steep) or "none"))
+    print(f"\nmake eval took {took / 60:.1f} min{runs}")
     return 0
+
+
+def _relative(path):
+    try:
+        return path.resolve().relative_to(ROOT)
+    except ValueError:
+        return path
 
 
 if __name__ == "__main__":
