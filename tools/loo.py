@@ -11,14 +11,18 @@ choosing costs on a map it was not made on:
    on the other maps by :func:`objective`: the mean over those maps, plain and
    furnished, of (Bormann R + Bormann P + MAORIS MCC) / 3. A value must
    beat the preset's by more than :data:`TIE` to replace it (:func:`choose`).
-3. The choices are combined, the held-out map is segmented with the
-   combination, plain, furnished, with bins and with salt noise, and scored.
+3. The choices are combined as a sweep by hand would: starting from the
+   preset, each parameter's choice is added in the order of its gain, and
+   kept only if the combination still raises the objective on the other
+   maps (:func:`combine`); choices that each help alone can hurt together.
+4. The held-out map is segmented with the combination, plain, furnished,
+   with bins and with salt noise, and scored.
 
 The out-of-sample figure of a metric is then its mean (or median) over the
-held-out maps. Choosing one parameter at a time and combining the choices
-ignores interactions between parameters, as the sweeps that chose the
-defaults did; it costs one run per value and map instead of one per
-combination.
+held-out maps. The held-out map takes no part in any choice. Choosing one
+parameter at a time ignores what a value of one parameter would be worth
+with another's changed; it costs one run per value and map (and a few per
+fold for the combination) instead of one per point of the joint grid.
 
 The segmentation runs in-process (``segmap.api.segment`` on grids loaded once
 per worker with ``load_map(path, resolution=0.05, free_above=250)``) on
@@ -303,9 +307,9 @@ def _warm_up(base):
 def _grid(kind, stem):
     from segmap.io import load_map
 
-    key = (FOLDERS[kind], stem)
+    key = (kind, stem)
     if key not in _WORKER["grids"]:
-        path = _WORKER["benchmark"] / key[0] / f"{stem}.png"
+        path = _WORKER["benchmark"] / FOLDERS[kind] / f"{stem}.png"
         grid = load_map(path, resolution=0.05, free_above=250)
         _WORKER["grids"][key] = salted(grid, stem) if kind == "noise" else grid
     return _WORKER["grids"][key]
@@ -349,7 +353,17 @@ def run_case(changes, stem, kinds):
 
 def _run_case(task):
     changes, stem, kinds = task
-    return (changes, stem), run_case(changes, stem, kinds)
+    try:
+        return (changes, stem), run_case(changes, stem, kinds)
+    except SegmapError as error:  # name the run; a crash keeps its traceback
+        raise LooError(f"{stem} with {_changes_text(changes) or 'the preset'}: {error}") from None
+
+
+def _pixels(stem):
+    from PIL import Image
+
+    with Image.open(BENCHMARK / "maps" / f"{stem}.png") as image:  # reads the header only
+        return image.size[0] * image.size[1]
 
 
 class Runner:
@@ -384,7 +398,7 @@ class Runner:
                 todo.append((changes, stem, missing))
         if not todo:
             return
-        sizes = {stem: (BENCHMARK / "maps" / f"{stem}.png").stat().st_size for _, stem, _ in todo}
+        sizes = {stem: _pixels(stem) for _, stem, _ in todo}
         todo.sort(key=lambda task: -sizes[task[1]] * len(task[2]))  # big maps first: even load
         start, done, step = time.perf_counter(), 0, max(1, len(todo) // 10)
         futures = [self._pool.submit(_run_case, task) for task in todo]
@@ -397,8 +411,8 @@ class Runner:
                 if self.log and (done % step == 0 or done == len(todo)):
                     self.log(f"  {what}: {done}/{len(todo)} maps done, "
                              f"{time.perf_counter() - start:.0f} s")
-        except SegmapError as error:
-            raise LooError(f"segment failed: {error}") from None
+        except LooError as error:
+            raise LooError(f"segment failed on {error}") from None
 
     def rows(self, changes, stems, kind):
         return [self.results[(changes, stem)][kind] for stem in stems]
@@ -415,7 +429,8 @@ def objective(rows_by_kind):
 
 
 def setting_objective(runner, base, name, value, stems):
-    changes = changes_of({name: value}, base)
+    """:func:`objective` on ``stems`` of the preset with ``name`` set to ``value`` (None: the preset)."""
+    changes = () if name is None else changes_of({name: value}, base)
     return objective([runner.rows(changes, stems, kind) for kind in OBJECTIVE_KINDS])
 
 
@@ -437,6 +452,68 @@ def choose(sweep, runner, stems):
     return picks
 
 
+def combine(sweep, runner, trains, singles, log=None):
+    """Add each fold's one-at-a-time choices to the preset one by one, keeping those that help together.
+
+    For every fold (a list of training maps), the parameters whose own choice
+    beats the preset's are tried in the order of that gain: each is added to
+    the fold's current combination, the combination is run on the fold's
+    maps, and it is kept only if the :func:`objective` there rises by more
+    than :data:`TIE`. Choices that each help alone can hurt together (two
+    changes that each merge one more pair of rooms, say); this is how a
+    sweep by hand would stop short of them. All folds advance in step, so
+    each round's runs go to the workers together.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    runner : Runner
+        Holds the sweep's runs; the combinations' runs are added.
+    trains : dict
+        Fold key -> list of training maps.
+    singles : dict
+        Fold key -> {parameter: one-at-a-time choice} (:func:`choose`).
+
+    Returns
+    -------
+    dict
+        Fold key -> {parameter: value} for every swept parameter.
+    """
+    base = sweep.base
+    state = {}
+    for fold, train in trains.items():
+        preset = setting_objective(runner, base, None, None, train)
+        gains = []
+        for index, (name, value) in enumerate(singles[fold].items()):
+            if not same_value(value, base[name]):
+                gains.append((setting_objective(runner, base, name, value, train) - preset,
+                              -index, name, value))
+        queue = [(name, value) for *_, name, value in sorted(gains, reverse=True)]
+        state[fold] = {"current": {}, "score": preset, "queue": queue}
+    round_ = 0
+    while any(st["queue"] for st in state.values()):
+        round_ += 1
+        trials = {}
+        for fold, st in state.items():
+            if st["queue"]:
+                name, value = st["queue"].pop(0)
+                trials[fold] = {**st["current"], name: value}
+        runner.run({(changes_of(trial, base), stem): OBJECTIVE_KINDS
+                    for fold, trial in trials.items() for stem in trains[fold]},
+                   f"combinations, round {round_}")
+        for fold, trial in trials.items():
+            changes = changes_of(trial, base)
+            score = objective([runner.rows(changes, trains[fold], kind) for kind in OBJECTIVE_KINDS])
+            if score > state[fold]["score"] + TIE:
+                state[fold].update(current=trial, score=score)
+    return {fold: {**{name: base[name] for name in sweep.grids}, **st["current"]}
+            for fold, st in state.items()}
+
+
+ALL = None
+"""The fold key of choosing on all maps (the in-sample sweep)."""
+
+
 @dataclass
 class Study:
     """A sweep on the benchmark with its leave-one-map-out choices.
@@ -447,10 +524,11 @@ class Study:
     stems : list of str
     runner : Runner
         Every run's scores, by ``(changes, stem)``.
-    picks : dict
-        Held-out map -> {parameter: value chosen on the other maps}.
-    all_picks : dict
-        {parameter: value chosen on all maps}: what an in-sample sweep picks.
+    single : dict
+        Held-out map (or :data:`ALL`) -> {parameter: value chosen alone on the other maps}.
+    chosen : dict
+        Held-out map (or :data:`ALL`) -> {parameter: value} after :func:`combine`:
+        the choice the held-out map is scored with.
     seconds : float
         Wall time of the whole study.
     """
@@ -458,16 +536,20 @@ class Study:
     sweep: Sweep
     stems: list
     runner: Runner
-    picks: dict = field(default_factory=dict)
-    all_picks: dict = field(default_factory=dict)
+    single: dict = field(default_factory=dict)
+    chosen: dict = field(default_factory=dict)
     seconds: float = 0.0
 
     @property
     def base(self):
         return self.sweep.base
 
+    @property
+    def has_folds(self):
+        return bool(self.chosen)
+
     def fold_changes(self, stem):
-        return changes_of(self.picks[stem], self.base)
+        return changes_of(self.chosen[stem], self.base)
 
     def in_sample(self, kind):
         return self.runner.rows((), self.stems, kind)
@@ -475,15 +557,20 @@ class Study:
     def out_of_sample(self, kind):
         return [self.runner.results[(self.fold_changes(stem), stem)][kind] for stem in self.stems]
 
-    def all_picks_rows(self, kind):
-        return self.runner.rows(changes_of(self.all_picks, self.base), self.stems, kind)
+    def uncombined_out_of_sample(self, kind):
+        """Held-out rows with all one-at-a-time choices applied together, unchecked."""
+        return [self.runner.results[(changes_of(self.single[stem], self.base), stem)][kind]
+                for stem in self.stems]
+
+    def all_maps_rows(self, kind):
+        return self.runner.rows(changes_of(self.chosen[ALL], self.base), self.stems, kind)
 
     def value_rows(self, name, value, kind):
         return self.runner.rows(changes_of({name: value}, self.base), self.stems, kind)
 
     def single_out_of_sample(self, name, kind):
         """Held-out rows when only ``name`` is chosen on the other maps (others at the preset)."""
-        return [self.runner.results[(changes_of({name: self.picks[stem][name]}, self.base),
+        return [self.runner.results[(changes_of({name: self.single[stem][name]}, self.base),
                                      stem)][kind] for stem in self.stems]
 
 
@@ -522,11 +609,13 @@ def run_study(sweep, stems, jobs=2, log=print, robustness=True, plateau_only=Fal
                 f"{jobs} workers")
         runner.run(tasks, "sweep")
         if folds and not plateau_only:
-            study.picks = {stem: choose(sweep, runner, [s for s in stems if s != stem])
-                           for stem in stems}
-            study.all_picks = choose(sweep, runner, stems)
-            tasks = {(changes_of(study.all_picks, sweep.base), stem): OBJECTIVE_KINDS
-                     for stem in stems}
+            trains = {stem: [s for s in stems if s != stem] for stem in stems}
+            trains[ALL] = list(stems)
+            study.single = {fold: choose(sweep, runner, train) for fold, train in trains.items()}
+            study.chosen = combine(sweep, runner, trains, study.single, log)
+            tasks = {}
+            for stem in stems:
+                tasks[(changes_of(study.single[stem], sweep.base), stem)] = OBJECTIVE_KINDS
             for stem in stems:
                 key = (study.fold_changes(stem), stem)
                 tasks[key] = tuple(dict.fromkeys(tasks.get(key, ()) + OBJECTIVE_KINDS + extra))
@@ -574,9 +663,11 @@ def headline_table(study):
               "furnished MCC mean / median", "furnished F1"]
     lines = []
     for name, rows_of in (("in-sample: the preset on all maps", study.in_sample),
-                          ("out-of-sample: each map with the values chosen on the others",
+                          ("**out-of-sample**: each map with the values chosen on the others",
                            study.out_of_sample),
-                          ("in-sample: the values chosen on all maps", study.all_picks_rows)):
+                          ("out-of-sample, each parameter's own choice applied together unchecked",
+                           study.uncombined_out_of_sample),
+                          ("in-sample: the values chosen on all maps", study.all_maps_rows)):
         plain, furnished = figures(rows_of("plain")), figures(rows_of("furnished"))
         lines.append([name, _rp(plain), _mcc(plain), f"{plain['F1']:.2f}", _rp(furnished),
                       _mcc(furnished), f"{furnished['F1']:.2f}"])
@@ -602,17 +693,25 @@ def folds_table(study):
 
 
 def picks_table(study):
-    """Per swept parameter that any fold moves: the preset's value and each fold's choice."""
+    """Per swept parameter that any fold moves: the preset's value and each fold's choice.
+
+    A value in brackets was chosen alone but not kept in the combination.
+    """
+    folds = list(study.stems) + [ALL]
     moved = [name for name in study.sweep.grids
-             if any(not same_value(study.picks[s][name], study.base[name]) for s in study.stems)
-             or not same_value(study.all_picks[name], study.base[name])]
+             if any(not same_value(study.single[f][name], study.base[name]) for f in folds)]
     header = ["parameter", "preset", *study.stems, "all maps"]
     lines = []
     for name in moved:
         cells = [name, show(study.base[name])]
-        for picks in [study.picks[s] for s in study.stems] + [study.all_picks]:
-            value = picks[name]
-            cells.append("·" if same_value(value, study.base[name]) else show(value))
+        for fold in folds:
+            kept, alone = study.chosen[fold][name], study.single[fold][name]
+            if not same_value(kept, study.base[name]):
+                cells.append(show(kept))
+            elif not same_value(alone, study.base[name]):
+                cells.append(f"({show(alone)})")
+            else:
+                cells.append("·")
         lines.append(cells)
     kept = [name for name in study.sweep.grids if name not in moved]
     return _table(header, lines), kept
@@ -631,10 +730,10 @@ def sweep_table(study, names=None):
             mark = " (preset)" if same_value(value, study.base[name]) else ""
             lines.append([name, show(value) + mark, _rp(plain), _mcc(plain), _rp(furnished),
                           _mcc(furnished), f"{score:.4f}", f"{plain['seconds']:.2f}"])
-        if study.picks:
+        if study.has_folds:
             rows = {kind: study.single_out_of_sample(name, kind) for kind in OBJECTIVE_KINDS}
             plain, furnished = figures(rows["plain"]), figures(rows["furnished"])
-            chosen = [show(study.picks[stem][name]) for stem in study.stems]
+            chosen = [show(study.single[stem][name]) for stem in study.stems]
             counts = ", ".join(f"{value} x{chosen.count(value)}" for value in dict.fromkeys(chosen))
             lines.append([name, f"**leave-one-map-out choice** ({counts})", _rp(plain), _mcc(plain),
                           _rp(furnished), _mcc(furnished),
@@ -729,7 +828,7 @@ def targets_table(study):
             continue
         upper = key.startswith(("bins", "noise"))
         met = got[key] <= target if upper else got[key] >= target
-        fmt = "{:.2f}" if "MCC" in key or upper else "{:.1f}"
+        fmt = "{:.2f}"
         lines.append([key, ("<= " if upper else ">= ") + fmt.format(target), fmt.format(got[key]),
                       "yes" if met else "**no**"])
     return _table(["out-of-sample figure", "target", "measured", "met"], lines)
@@ -788,11 +887,14 @@ def describe(study, swept_path):
     n_settings = 1 + len(sweep.settings())
     lines = [
         f"Swept parameters (`{swept_path}`): {len(sweep.grids)}; {n_settings} settings, each "
-        f"run on {len(study.stems)} maps plain and furnished. Each held-out map takes, for every "
-        "swept parameter, the value with the best mean over the other maps, plain and furnished, "
-        "of (R + P + MAORIS MCC) / 3 (one parameter at a time, the others at the preset's values; "
-        f"a value must beat the preset's by more than {TIE:g} to replace it), and is segmented "
-        "with those choices combined.",
+        f"run on {len(study.stems)} maps plain and furnished, one parameter at a time (the others "
+        "at the preset's values). For each held-out map, each parameter takes the value with the "
+        "best objective on the other maps: the mean over them, plain and furnished, of "
+        f"(R + P + MAORIS MCC) / 3; a value must beat the preset's by more than {TIE:g} to "
+        "replace it. These choices are then added to the preset one by one in the order of their "
+        "gain, each kept only if the combination raises the objective on the other maps again, "
+        "and the held-out map is segmented with the result. The held-out map takes no part in "
+        "any choice.",
     ]
     if sweep.fixed:
         lines += ["", "Not swept: " + ", ".join(f"`{name}`" for name in sweep.fixed) + "."]

@@ -290,9 +290,10 @@ def out_of_sample_markdown(study, swept):
         "",
         *loo.headline_table(study),
         "",
-        "The last row is what a sweep on all the maps would choose today, scored on the same "
-        "maps; the gap between it and the out-of-sample row is what choosing on the scored maps "
-        "gains.",
+        "The third row applies every parameter's own choice at once without checking the "
+        "combination (what the one-at-a-time protocol alone gives). The last row is what a "
+        "sweep on all the maps would choose today, scored on the same maps; the gap between it "
+        "and the out-of-sample row is what choosing on the scored maps gains.",
         "",
         "### Per held-out map (R / P in %, MAORIS MCC)",
         "",
@@ -300,8 +301,9 @@ def out_of_sample_markdown(study, swept):
         "",
         "### Values each fold chose",
         "",
-        "`·` is the preset's value. A parameter whose choice moves between folds is fitted to "
-        "the maps it is chosen on.",
+        "`·` is the preset's value; a value in brackets was chosen alone but dropped from the "
+        "combination because it did not help together with the others. A parameter whose choice "
+        "moves between folds is fitted to the maps it is chosen on.",
         "",
     ]
     lines += table if len(table) > 2 else ["Every fold kept every preset value."]
