@@ -68,11 +68,11 @@ TIE = 1e-4
 """A value replaces the preset's only when it raises the objective by more than this (0.01 points)."""
 PLATEAU_POINTS = 0.3
 """A parameter has a plateau when -30 % and +30 % move R and P by less than this (points)."""
-# (key, what a table calls it, kinds) of the issue's targets, checked on the out-of-sample figures
+# Issue 14's targets, checked on the out-of-sample figures (the last two are upper bounds)
 TARGETS = {"plain R": 97.0, "plain P": 97.0, "plain MCC mean": 0.90, "plain MCC median": 0.95,
            "furnished R": 95.5, "furnished P": 97.0, "bins within (points)": 0.5,
            "noise label change, largest (%)": 3.0}
-KEPT_KEYS = ev.METRIC_KEYS + ("seconds", "label_change")
+KEPT_KEYS = ev.METRIC_KEYS + ("seconds", "cpu_seconds", "label_change")
 
 
 class LooError(Exception):
@@ -135,9 +135,6 @@ class Sweep:
     fixed: tuple = ()
     unlisted: tuple = ()
     dropped: tuple = ()
-
-    def default(self, name):
-        return self.base[name]
 
     def settings(self, plateau_only=False):
         """``(name, value)`` of every grid value that is not the preset's."""
@@ -329,7 +326,9 @@ def run_case(changes, stem, kinds):
     -------
     dict
         kind -> :func:`segmap.evaluation.evaluate_pair`'s scores plus ``seconds``
-        (of ``segment``); ``noise`` also has ``label_change`` against ``plain``.
+        (wall time of ``segment``) and ``cpu_seconds`` (processor time of
+        ``segment`` and the scoring); ``noise`` also has ``label_change``
+        against ``plain``.
     """
     from segmap.api import segment
 
@@ -339,12 +338,13 @@ def run_case(changes, stem, kinds):
     for kind in order:
         if kind == "noise" and "plain" not in labels:
             labels["plain"] = segment(_grid("plain", stem), params).labels
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = segment(_grid(kind, stem), params)
         seconds = time.perf_counter() - start
         labels[kind] = result.labels
         scores = ev.evaluate_pair(result.labels, _truth(stem))
         scores["seconds"] = seconds
+        scores["cpu_seconds"] = time.process_time() - cpu  # segment and scoring, one thread
         if kind == "noise":
             scores["label_change"] = ev.label_change(labels["plain"], result.labels)
         out[kind] = {key: scores[key] for key in KEPT_KEYS if key in scores}
@@ -414,6 +414,11 @@ class Runner:
         except LooError as error:
             raise LooError(f"segment failed on {error}") from None
 
+    def cpu_seconds(self):
+        """Processor seconds the workers spent on every run: the time on idle cores."""
+        return sum(float(row.get("cpu_seconds", 0.0)) for kinds in self.results.values()
+                   for row in kinds.values())
+
     def rows(self, changes, stems, kind):
         return [self.results[(changes, stem)][kind] for stem in stems]
 
@@ -452,7 +457,7 @@ def choose(sweep, runner, stems):
     return picks
 
 
-def combine(sweep, runner, trains, singles, log=None):
+def combine(sweep, runner, trains, singles):
     """Add each fold's one-at-a-time choices to the preset one by one, keeping those that help together.
 
     For every fold (a list of training maps), the parameters whose own choice
@@ -612,7 +617,7 @@ def run_study(sweep, stems, jobs=2, log=print, robustness=True, plateau_only=Fal
             trains = {stem: [s for s in stems if s != stem] for stem in stems}
             trains[ALL] = list(stems)
             study.single = {fold: choose(sweep, runner, train) for fold, train in trains.items()}
-            study.chosen = combine(sweep, runner, trains, study.single, log)
+            study.chosen = combine(sweep, runner, trains, study.single)
             tasks = {}
             for stem in stems:
                 tasks[(changes_of(study.single[stem], sweep.base), stem)] = OBJECTIVE_KINDS
@@ -846,7 +851,7 @@ def _csv(header, rows):
 
 
 _CSV_KEYS = ("bormann_recall", "bormann_precision", "maoris_mcc", "f1", "mean_iou", "segments",
-             "seconds", "label_change")
+             "seconds", "cpu_seconds", "label_change")
 
 
 def _csv_scores(row):

@@ -419,7 +419,12 @@ def main(argv=None):
             write_text(args.out / "sweep.csv", loo.sweep_csv(study))
             write_text(args.out / "folds.csv", loo.folds_csv(study))
         took = time.perf_counter() - started
-        runs = f", {study.runner.cases} in-process map runs on {args.jobs} workers" if study else ""
+        runs = ""
+        if study:
+            cpu = study.runner.cpu_seconds()
+            runs = (f"; {study.runner.cases} in-process map runs on {args.jobs} workers, "
+                    f"{cpu / 60:.1f} processor-minutes in the workers, about "
+                    f"{cpu / 60 / args.jobs:.1f} min of wall time on {args.jobs} idle cores")
         extra += [f"make eval took {took / 60:.1f} min{runs}.", ""]
         means = write_report(args.out, results, stems, config, pictures, extra)
     except (EvalError, SegmapError, loo.LooError) as error:
