@@ -1,5 +1,7 @@
-"""The ablation and plateau tables of the README: each step of segmap's pipeline switched off in turn,
-and each swept parameter moved by -30 % and +30 %.
+"""The ablation and plateau tables of the README.
+
+The ablation switches each step of segmap's pipeline off in turn; the
+plateau table moves each swept parameter by -30 % and +30 %.
 
 Runs the segmentation in-process on the shared benchmark half (plain and
 furnished maps, scored against the plain ground truth) and prints a Markdown
