@@ -8,15 +8,11 @@ sigma: 0.75
 safe_threshold: 0.9
 bandwidth: 0.25
 working_resolution: 0.05
-epsilon: 0.001
-max_iterations: 500
-min_region_area: 0.0
 weighting: standard   # the paper's literal eq. (6) is `weighting: literal`
-fill: false
 unknown: occupied
+labelling: safe
+min_region_area: 0.0
 clutter_area: 0.0
-label_clutter: false
-label_furniture: false
 fusion_ratio: null
 stem_ratio: null
 sliver_width: null

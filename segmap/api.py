@@ -94,7 +94,7 @@ def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lamb
     """
     basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
     if params.fill:
-        fill_free_space(basin_labels, labelled, distance if params.fill_order == "clearance" else None)
+        fill_free_space(basin_labels, labelled, distance)
     lap("fill")
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
@@ -106,8 +106,7 @@ def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lamb
         if params.convex_fusion_below is not None:
             convexity = ConvexityTest(basin_labels, distance, n_basins,
                                       below=params.convex_fusion_below,
-                                      max_loss=params.convexity_loss,
-                                      compact_elongation=params.compact_elongation)
+                                      max_loss=params.convexity_loss)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
     cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
@@ -156,9 +155,9 @@ def segment(grid, params=None):
     # saddle beside every table and noise pixel.
     open_space = ~working.map_obstacle
     distance = distance_to_false(np.ascontiguousarray(open_space))
-    # With label_clutter the fill also crosses clutter (furniture, unobserved specks): its cells
+    # With labelling "rooms" the fill also crosses clutter (furniture, unobserved specks): its cells
     # are then labelled with their room.
-    labelled = open_space | passable if params.label_clutter else passable
+    labelled = open_space | passable if params.label_obstacles else passable
     # Free space too narrow for a passage is not part of the room it leaks from; it is
     # still free space, not an obstacle, so the furniture outlines do not claim it either.
     fillable = labelled
@@ -173,8 +172,7 @@ def segment(grid, params=None):
         stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
                              distance_to_false(np.ascontiguousarray(~working.obstacle)),
                              ratio=params.stem_ratio,
-                             min_cells=params.stem_min_area / working.resolution ** 2,
-                             min_elongation=params.stem_elongation)
+                             min_cells=params.min_region_area / working.resolution ** 2)
         if stems.any():
             mean_shift = rerun_within(mean_shift, working, params, stems)
             lap("stems")
@@ -183,8 +181,7 @@ def segment(grid, params=None):
         else:
             lap("stems")
 
-    keep_regions_whole(basin_labels, partition, fillable if params.fill else None,
-                       distance if params.fill_order == "clearance" else None)
+    keep_regions_whole(basin_labels, partition, fillable if params.fill else None, distance)
     del fillable
     # The distance paths keep to is to every obstacle, clutter included; computed only now,
     # so the two full-size distances are never held at once.
@@ -197,16 +194,12 @@ def segment(grid, params=None):
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")
-    if params.label_furniture:
+    if params.label_obstacles:
         # Furniture stands inside the building: the unknown space around the map is not claimed.
         claimable = ~(labelled | (labels > 0) | outside_space(grid.cells))
         labels = label_furniture(labels, claimable, grid.resolution,
-                                 door_margin=params.furniture_door_margin,
-                                 min_width=params.furniture_min_width,
-                                 solidity=params.outline_solidity,
-                                 rectangularity=params.outline_rectangularity,
-                                 max_area=params.furniture_max_area,
-                                 max_elongation=params.furniture_elongation)
+                                 passage=params.passage_width,
+                                 max_area=params.furniture_max_area)
         regions = recount_cells(regions, labels, grid.resolution)
         lap("furniture")
     timings["total"] = sum(timings.values())

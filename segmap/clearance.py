@@ -21,6 +21,11 @@ from scipy import ndimage
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import distance_to_false, label_maxima
 
+#: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
+#: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
+#: is structure, and it is what makes them doors).
+COMPACT_CLUTTER = 2.0
+
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
 GAUSSIAN_TRUNCATE = math.sqrt(-2.0 * math.log(0.01))
@@ -191,7 +196,7 @@ def build_working_grid(grid, params):
     """Obstacles, clearance and safe area on the working grid for ``params``."""
     factor = working_factor(grid.resolution, params.working_resolution)
     resolution = grid.resolution * factor
-    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, params.clutter_elongation)
+    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER)
     coarse_obstacle = pool_any(obstacles, factor)
     d_tilde = clearance(pool_fraction(obstacles, factor), params.sigma / resolution)
     safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)

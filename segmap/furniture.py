@@ -16,10 +16,10 @@ outline and gives it the obstacle cells inside:
   pushes into its doorway) are left out before the outline is drawn, or the
   hull would reach across the wall on both sides of every door;
 * a cell inside two outlines is left alone, and so are claimed parts thinner
-  than ``furniture_min_width``: those are the stair-step pixels of a slanted
+  than the narrowest passage (``sliver_width``): those are the stair-step pixels of a slanted
   wall that the outline grazes, not furniture;
 * a claimed piece is furniture only if it is no larger than
-  ``furniture_max_area`` and compact (``furniture_elongation``): a long thin
+  ``furniture_max_area`` and compact (:data:`FURNITURE_ELONGATION`): a long thin
   piece is a wall the outline runs along, a large one a block of the
   building (a stairwell the corridor runs round).
 
@@ -37,8 +37,19 @@ from .geometry import RowExtents, cell_corners, convex_hull, opening, within
 from .kernels.labels import border_cells, label_pieces
 
 
-def label_furniture(labels, claimable, resolution, *, door_margin, min_width, solidity,
-                    rectangularity, max_area, max_elongation):
+#: A region gets an outline only if it fills at least this share of its convex hull: bent
+#: corridors, rings and halls with wings do not, since theirs would cover walls and other rooms.
+OUTLINE_SOLIDITY = 0.75
+#: A region filling at least this share of its smallest bounding rectangle is rectangular and
+#: takes the rectangle as its outline, so a desk in a corner is labelled whole.
+OUTLINE_RECTANGULARITY = 0.9
+#: Furniture is compact enough: its area at most this many times its largest inscribed disc's
+#: (a 0.6 x 2 m desk is about 4; a 0.3 m wall 3 m long that an outline runs along, 13).
+FURNITURE_ELONGATION = 8.0
+
+
+def label_furniture(labels, claimable, resolution, *, passage, max_area, solidity=None,
+                    rectangularity=None, max_elongation=None):
     """Labels with the claimable cells inside room-like regions' outlines added.
 
     Parameters
@@ -49,33 +60,32 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
         Cells that may be given to a region (obstacles no region labels).
     resolution : float
         Metres per cell.
-    door_margin : float
-        Region cells nearer than this (metres) to another region's cells are
-        left out of the outline.
-    min_width : float
-        Claimed parts narrower than about this (metres) are not labelled.
-    solidity : float
-        A region gets an outline only if it fills at least this share of its
-        convex hull.
-    rectangularity : float
-        A region filling at least this share of its minimum-area bounding
-        rectangle takes the rectangle as its outline.
-    max_area, max_elongation : float
-        A claimed piece (8-connected) is labelled only if it is at most
-        ``max_area`` m^2 and at most ``max_elongation`` times the area of its
-        largest inscribed disc: furniture, not a block of the building or a
-        wall the outline runs along.
+    passage : float
+        The narrowest passage (metres). Claimed parts narrower than about this
+        are not labelled (the stair steps of a slanted wall that an outline
+        grazes), and a region's cells nearer than twice this to another
+        region's are left out of its outline (the stub a room pushes into its
+        doorway would stretch the outline across the wall beside the door).
+    max_area : float
+        A claimed piece (8-connected) of more than this many m^2 is a block of
+        the building, not furniture.
+    solidity, rectangularity, max_elongation : float, optional
+        :data:`OUTLINE_SOLIDITY`, :data:`OUTLINE_RECTANGULARITY` and
+        :data:`FURNITURE_ELONGATION` by default.
 
     Returns
     -------
     ndarray of int32, shape (H, W)
         A new label image; ``labels`` is not modified.
     """
+    solidity = OUTLINE_SOLIDITY if solidity is None else solidity
+    rectangularity = OUTLINE_RECTANGULARITY if rectangularity is None else rectangularity
+    max_elongation = FURNITURE_ELONGATION if max_elongation is None else max_elongation
     labels = np.asarray(labels)
     claimable = np.asarray(claimable, dtype=bool) & (labels == 0)
     if not labels.size or int(labels.max()) == 0 or not claimable.any():
         return labels.astype(np.int32, copy=True)
-    core = (labels > 0) & ~near_other_region(labels, door_margin / resolution)
+    core = (labels > 0) & ~near_other_region(labels, 2.0 * passage / resolution)
     claim = np.zeros(labels.shape, dtype=np.int32)
     claims = np.zeros(labels.shape, dtype=np.uint8)
     sizes = np.bincount(labels.ravel())
@@ -96,7 +106,7 @@ def label_furniture(labels, claimable, resolution, *, door_margin, min_width, so
         claim[r0:r1, c0:c1][inside] = region
         claims[r0:r1, c0:c1] += inside
     taken = (claims == 1) & (claim > 0)
-    taken &= opening(taken, 0.5 * min_width / resolution)
+    taken &= opening(taken, 0.5 * passage / resolution)
     taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
     out = labels.astype(np.int32, copy=True)
     out[taken] = claim[taken]

@@ -5,7 +5,8 @@ paper's own future work). Two neighbouring parts of one area meet across a
 border about as wide as the space on either side of it, while at a doorway
 the space widens right behind the border, on one side at least. Measured by
 the distance to the nearest obstacle, the *saddle* of a border (its widest
-point) is compared with the widest point found within ``fusion_reach`` of the
+point) is compared with the widest point found within the fusion reach (the
+Gaussian's reach, about three sigma, :attr:`segmap.params.Params.fusion_reach`) of the
 border on each side:
 
     score = saddle / max(width_a, width_b)
@@ -43,6 +44,17 @@ from .geometry import RowExtents, convex_hull, elongation
 from .kernels.labels import border_cells, label_maxima, near_border_peaks
 
 
+#: A border scoring at least this is a cut across one open space, however the regions beside
+#: it are shaped; below it (and above the fusion ratio) a wide opening scores as high, and the
+#: convexity test decides. 0.85 to 0.87 give the same regions on the shared benchmark half;
+#: 0.88 joins one more room of lab_ipa to its hall, 0.83 splits one of furnished lab_ipa.
+SURE_FUSION = 0.87
+#: A region is room-like when its area is less than this many times the square of its widest
+#: point's diameter (twice its largest distance to an obstacle): a square room is about 1, a
+#: 2 x 1 room 2, a corridor piece 5 m long and 1.5 m wide 3.3.
+ROOM_LIKE = 2.0
+
+
 class ConvexityTest:
     """Whether two regions may fuse across a doubtful border: the fused region must stay convex.
 
@@ -61,15 +73,17 @@ class ConvexityTest:
         Borders scoring at least this fuse without the test.
     max_loss : float
         Largest drop of solidity allowed against the less convex part.
-    compact_elongation : float
+    compact_elongation : float, optional
         A region is room-like when its area is below this many times the
-        square of its widest point's diameter (a square room is 1).
+        square of its widest point's diameter (a square room is 1);
+        :data:`ROOM_LIKE` by default.
     """
 
-    def __init__(self, basin_labels, distance, n_basins, *, below, max_loss, compact_elongation):
+    def __init__(self, basin_labels, distance, n_basins, *, below, max_loss,
+                 compact_elongation=None):
         self.below = below
         self.max_loss = max_loss
-        self.compact_elongation = compact_elongation
+        self.compact_elongation = ROOM_LIKE if compact_elongation is None else compact_elongation
         labels = np.ascontiguousarray(basin_labels, dtype=np.int32)
         self._extents = RowExtents(labels)
         self._cells = np.bincount(labels[labels >= 0], minlength=n_basins)

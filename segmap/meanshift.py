@@ -68,6 +68,13 @@ class MeanShift:
         return path
 
 
+#: A shift shorter than this (metres), at full bandwidth, means the cell has converged.
+CONVERGED = 0.001
+#: The most shifts followed from any cell: a longer chain is cut there (and counted in the
+#: statistics); chains on the benchmark maps take at most about 60.
+MAX_SHIFTS = 500
+
+
 def bandwidth_in_cells(bandwidth, resolution):
     """The bandwidth in whole working cells, at least 1."""
     return max(1, int(round(bandwidth / resolution)))
@@ -76,7 +83,7 @@ def bandwidth_in_cells(bandwidth, resolution):
 def run_mean_shift(working, params):
     """Run the constrained mean-shift over the safe cells of ``working``."""
     bandwidth = bandwidth_in_cells(params.bandwidth, working.resolution)
-    epsilon = params.epsilon / working.resolution
+    epsilon = CONVERGED / working.resolution
     clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
     safe = np.ascontiguousarray(working.safe)
     if safe.size >= 2 ** 31 - 1:
@@ -104,7 +111,7 @@ def run_mean_shift(working, params):
         del top_label
     del depth
     # A flat top's hops are not shifts: the cap on shifts stays what it was.
-    root, steps = resolve_chains(next_cell, density, params.max_iterations + hops)
+    root, steps = resolve_chains(next_cell, density, MAX_SHIFTS + hops)
 
     modes = np.flatnonzero(root == np.arange(root.shape[0]))
     parent = fuse_modes(modes, density, safe, next_cell, bandwidth)

@@ -2,7 +2,7 @@
 
 A basin's working cells hold only free map cells, so its label is copied to
 every map cell inside them. With ``fill`` the remaining free cells take the
-label of the nearest basin through free space (a geodesic wavefront). Basins
+label of the basin whose wave reaches it first through free space, widest space first. Basins
 are then grouped into regions: small ones join the neighbour they share the
 longest border with, and isolated specks are dropped.
 """
@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .kernels.fill import clearance_fill, geodesic_fill
+from .kernels.fill import clearance_fill
 from .kernels.labels import border_saddles, label_maxima, label_pieces, nearest_cells
 
 
@@ -71,16 +71,14 @@ def basin_image(working, basin_of_cell, passable):
     return labels
 
 
-def fill_free_space(labels, passable, distance=None, levels_per_cell=4):
+def fill_free_space(labels, passable, distance, levels_per_cell=4):
     """Label every passable cell connected to a labelled one (in place); returns the count.
 
-    With ``distance`` (cells to the nearest obstacle) the widest space is
-    reached first, so labels meet at the narrowest point between them;
-    without, the wave is breadth-first.
+    The widest space is reached first (a watershed on ``distance``, cells
+    to the nearest obstacle), so labels meet at the narrowest point between
+    them: in doorways rather than half-way between their safe areas.
     """
     passable = np.ascontiguousarray(passable)
-    if distance is None:
-        return int(geodesic_fill(labels, passable))
     return int(clearance_fill(labels, passable, distance, levels_per_cell))
 
 
@@ -106,18 +104,18 @@ def largest_pieces(labels):
     return largest[pieces]
 
 
-def keep_regions_whole(basin_labels, partition, fillable=None, distance=None):
+def keep_regions_whole(basin_labels, partition, fillable, distance):
     """Clear every piece of a region but its largest, then fill the cleared cells again (in place).
 
     A region is the cells of its basins, and a basin's cells need not touch
     one another at the map's resolution: a mean-shift step jumps over other
     basins' cells, and a safe working cell can hold free cells that clutter
     or a sliver cuts off. Such stray pieces of a region are given to the
-    regions around them by the same fill (widest space first with
-    ``distance``), which grows every region only from its own cells, so
+    regions around them by the same fill (widest space first), which grows
+    every region only from its own cells, so
     each region ends as one 8-connected piece; a cleared cell that no region
-    reaches again stays unlabelled, and so do all of them without
-    ``fillable`` (safe cells only, as in the paper).
+    reaches again stays unlabelled, and so do all of them when ``fillable``
+    is None (safe cells only, as in the paper).
 
     Returns
     -------

@@ -8,7 +8,7 @@ count it as a place of its own. A stem is found as what a morphological
 opening of its region takes away: with a disc whose radius is a share
 (``stem_ratio``) of the region's widest point, the opening keeps the wide body
 and drops the parts narrower than that disc. A dropped part counts as a stem
-when it is large (``stem_min_area``) and elongated (``stem_elongation``), so
+when it is large (the smallest region area) and elongated (:data:`CORRIDOR`), so
 a doorway's stub, a niche or the corner of a room stays where it is.
 The mean-shift then runs again within each stem, which gives it a maximum,
 a basin, and a doorway-like border with the body that fusion keeps.
@@ -25,7 +25,13 @@ from .kernels.labels import (compare_to_label_values, distance_within_labels, la
                              label_pieces)
 
 
-def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
+#: A stem is a corridor: its area is at least this many times the square of its widest point's
+#: diameter (a corridor piece 6 m long and 1.5 m wide is 4; a door's stub, a niche or a room's
+#: corner is about 1).
+CORRIDOR = 3.0
+
+
+def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=None):
     """Working cells in the stems of regions.
 
     Every region is opened at once, each by its own disc: a cell of a region
@@ -46,14 +52,16 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation):
         Opening radius as a share of the region's largest ``clearance``.
     min_cells : float
         Smallest stem, and smallest body left beside it, in cells.
-    min_elongation : float
+    min_elongation : float, optional
         A stem's area must be at least this many times the square of its
-        widest point's diameter (twice its largest ``clearance``).
+        widest point's diameter (twice its largest ``clearance``);
+        :data:`CORRIDOR` by default.
 
     Returns
     -------
     ndarray of bool, shape (H, W)
     """
+    min_elongation = CORRIDOR if min_elongation is None else min_elongation
     labels = np.ascontiguousarray(region_cells, dtype=np.int32)
     labelled = labels >= 0
     if not labelled.any():

@@ -52,10 +52,10 @@ def test_region_centres_lie_in_their_regions_in_world_metres(tmp_path):
         assert labels[int(rows), int(cols)] == region["id"]
 
 
-@pytest.mark.parametrize("furniture", ["false", "true"])
-def test_cropped_run_maps_back_to_the_original_frame(tmp_path, furniture):
+@pytest.mark.parametrize("labelling", ["free", "rooms"])
+def test_cropped_run_maps_back_to_the_original_frame(tmp_path, labelling):
     ros = shared_path("datasets", "ros_maps", "turtlebot_ctrl_room", "ctrl_room.yaml")
-    option = ("--set", f"label_furniture={furniture}")
+    option = ("--set", f"labelling={labelling}")
     assert run("segment", ros, *option, "-o", tmp_path / "full").exit_code == 0
     assert run("segment", ros, *option, "--crop", "-o", tmp_path / "crop").exit_code == 0
     full = json.loads((tmp_path / "full" / "ctrl_room" / "segmentation.json").read_text())
@@ -65,7 +65,7 @@ def test_cropped_run_maps_back_to_the_original_frame(tmp_path, furniture):
     a = np.asarray(Image.open(tmp_path / "full" / "ctrl_room" / "labels.png"))
     b = np.asarray(Image.open(tmp_path / "crop" / "ctrl_room" / "labels.png"))
     assert a.shape == b.shape
-    if furniture == "false":
+    if labelling == "free":
         assert np.array_equal(a > 0, b > 0)
     else:
         # The crop moves the working grid by an odd number of map cells, which

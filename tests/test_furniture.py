@@ -13,7 +13,7 @@ from segmap.params import Params
 from conftest import shared_path
 from synthetic import box, walls_around
 
-NO_FURNITURE = Params(label_furniture=False)
+NO_FURNITURE = Params(labelling="free")
 DESK = (slice(6, 22), slice(90, 130))          # 0.8 x 2 m against room A's top wall
 CORNER_DESK = (slice(90, 120), slice(6, 30))   # 1.5 x 1.2 m in room A's bottom-left corner
 
@@ -137,9 +137,8 @@ def test_cells_inside_matches_a_direct_test_of_every_cell():
 def test_nothing_to_claim_returns_a_copy():
     labels = np.zeros((10, 10), dtype=np.int32)
     labels[2:8, 2:8] = 1
-    out = label_furniture(labels, np.zeros_like(labels, dtype=bool), 0.05, door_margin=0.4,
-                          min_width=0.2, solidity=0.75, rectangularity=0.9, max_area=20.0,
-                          max_elongation=8.0)
+    out = label_furniture(labels, np.zeros_like(labels, dtype=bool), 0.05, passage=0.2,
+                          max_area=20.0)
     assert np.array_equal(out, labels) and out is not labels
 
 

@@ -15,8 +15,8 @@ from segmap.regions import Partition
 from conftest import shared_path
 from synthetic import box, walls_around
 
-NO_CONVEXITY = Params(convex_fusion_below=None)
-DOUBTFUL, SURE = 0.82, 0.9  # fusion scores below and above the default convex_fusion_below
+NO_CONVEXITY = Params(convexity_loss=None)
+DOUBTFUL, SURE = 0.82, 0.9  # fusion scores below and above segmap.fusion.SURE_FUSION
 
 
 def _grid(cells):
@@ -62,7 +62,7 @@ def test_corridors_still_fuse_round_their_corners(width):
 
 def _test_on(labels, **changes):
     distance = distance_to_false(labels >= 0)
-    kwargs = {"below": 0.87, "max_loss": 0.05, "compact_elongation": 2.0, **changes}
+    kwargs = {"below": Params().convex_fusion_below, "max_loss": 0.05, **changes}
     return ConvexityTest(labels, distance, int(labels.max()) + 1, **kwargs)
 
 

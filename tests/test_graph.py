@@ -199,7 +199,7 @@ def test_geojson_polygons_are_valid_and_hold_the_region_area(case, request):
 @pytest.mark.parametrize("yaw", [0.0, 0.7])
 def test_geojson_has_holes_and_follows_the_map_frame(yaw):
     # Without furniture labelling, which would give the pillar to the room.
-    segmentation = segment(room_with_pillar(yaw), Params(label_furniture=False))
+    segmentation = segment(room_with_pillar(yaw), Params(labelling="free"))
     grid = segmentation.grid
     geometries = {f["id"]: shape(f["geometry"]) for f in regions_geojson(segmentation)["features"]}
     union = shapely.union_all(list(geometries.values()))

@@ -16,7 +16,7 @@ from synthetic import office, rubble, salt, two_rooms_thin_wall, with_unknown_bo
 
 EIGHT = np.ones((3, 3), dtype=bool)
 #: The defaults, labelling free cells only, for the properties the paper states over free space.
-FREE_ONLY = Params(label_clutter=False, label_furniture=False)
+FREE_ONLY = Params(labelling="free")
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_no_label_on_obstacles_and_fill_reaches_every_connected_free_cell(office
 
 
 def test_safe_only_labelling_without_fill():
-    result = segment(office(), FREE_ONLY.replace(fill=False))
+    result = segment(office(), Params(labelling="safe"))
     assert np.all(result.working.safe.reshape(-1)[result.mean_shift.basin_of_cell >= 0])
     assert (result.labels > 0).sum() < (segment(office(), FREE_ONLY).labels > 0).sum()
 
@@ -151,13 +151,13 @@ def test_density_kernel_matches_a_direct_sum():
 @pytest.mark.parametrize("changes, message", [
     ({"sigma": 0}, "sigma"), ({"bandwidth": -1.0}, "bandwidth"),
     ({"safe_threshold": 1.5}, "safe_threshold"), ({"weighting": "odd"}, "weighting"),
-    ({"unknown": "maybe"}, "unknown"), ({"max_iterations": 0}, "max_iterations"),
-    ({"sigma": float("nan")}, "sigma"), ({"fill": "yes"}, "fill"),
+    ({"unknown": "maybe"}, "unknown"), ({"labelling": "all"}, "labelling"),
+    ({"sigma": float("nan")}, "sigma"), ({"clutter_area": -1.0}, "clutter_area"),
     ({"min_region_area": -2.0}, "min_region_area"), ({"nonsense": 1}, "unknown parameter"),
-    ({"convex_fusion_below": 0}, "convex_fusion_below"), ({"convexity_loss": -0.1}, "convexity_loss"),
-    ({"compact_elongation": 0}, "compact_elongation"), ({"stem_ratio": 1.0}, "stem_ratio"),
-    ({"stem_min_area": 0}, "stem_min_area"), ({"stem_elongation": -1.0}, "stem_elongation"),
-    ({"sliver_width": 0}, "sliver_width"), ({"sliver_area": -0.1}, "sliver_area"),
+    ({"fusion_ratio": 0}, "fusion_ratio"), ({"convexity_loss": -0.1}, "convexity_loss"),
+    ({"stem_ratio": 1.0}, "stem_ratio"), ({"furniture_max_area": 0}, "furniture_max_area"),
+    ({"sliver_width": 0}, "sliver_width"), ({"label_clutter": False}, "now labelling"),
+    ({"stem_elongation": 2.0}, "fixed where they are defined"),
 ])
 def test_invalid_parameters_are_clean_errors(changes, message):
     with pytest.raises(SegmapError, match=message):
@@ -167,7 +167,7 @@ def test_invalid_parameters_are_clean_errors(changes, message):
 def test_config_and_set_compose(tmp_path):
     config = tmp_path / "c.yaml"
     config.write_text("sigma: 2.0\nbandwidth: 5e-1\n")
-    params = resolve_params(config, ["bandwidth=3", "fill=false"])
+    params = resolve_params(config, ["bandwidth=3", "labelling=safe"])
     assert params.sigma == 2.0 and params.bandwidth == 3.0 and params.fill is False
     config.write_text("- not a mapping\n")
     with pytest.raises(SegmapError, match="mapping"):

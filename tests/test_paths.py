@@ -353,7 +353,7 @@ def test_a_map_without_regions_still_writes_every_file():
         planner.route((0.5, 0.5), (1.0, 1.0))
 
 
-@pytest.mark.parametrize("changes", [{"fill": False}, {"unknown": "free"},
+@pytest.mark.parametrize("changes", [{"labelling": "safe"}, {"unknown": "free"},
                                      {"working_resolution": 0.15}])
 def test_routes_under_other_parameters(changes):
     segmentation = segment(with_unknown_border(office()), Params().replace(**changes))

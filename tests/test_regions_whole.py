@@ -15,7 +15,7 @@ from conftest import SHARED, shared_path
 from synthetic import box
 
 MODES = {"default": Params(),
-         "free cells only": Params(label_clutter=False, label_furniture=False)}
+         "free cells only": Params(labelling="free")}
 
 
 def _shared_maps():

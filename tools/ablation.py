@@ -25,25 +25,22 @@ BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-#: (row name, parameter changes against configs/default.yaml, or a preset file)
+#: (row name, parameter changes against configs/default.yaml, or a preset file); a name with
+#: a dot is a constant of a segmap module (see tools/loo.py's configure).
 VARIANTS = [
     ("segmap defaults (configs/default.yaml)", {}),
     ("without fusion", {"fusion_ratio": None}),
-    ("fusion without the convexity test", {"convex_fusion_below": None}),
+    ("fusion without the convexity test", {"convexity_loss": None}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
-    ("clutter not labelled", {"label_clutter": False}),
-    ("clutter of any shape (no compactness test)", {"clutter_elongation": None}),
-    ("furniture against walls not labelled", {"label_furniture": False}),
-    ("furniture outlines: convex hull only, no rectangles", {"outline_rectangularity": 1.0}),
-    ("furniture outlines: doorway stubs kept", {"furniture_door_margin": 0.0}),
-    ("breadth-first fill instead of widest-first", {"fill_order": "geodesic"}),
+    ("clutter of any shape (no compactness test)", {"clearance.COMPACT_CLUTTER": None}),
+    ("free cells only (clutter and furniture not labelled)", {"labelling": "free"}),
+    ("furniture outlines: convex hull only, no rectangles", {"furniture.OUTLINE_RECTANGULARITY": 1.0}),
     ("no minimum region area", {"min_region_area": 0.0}),
     ("the seed method: all of the above off", {"fusion_ratio": None, "clutter_area": 0.0,
-                                               "fill_order": "geodesic", "min_region_area": 0.0,
-                                               "label_furniture": False, "stem_ratio": None,
-                                               "sliver_width": None}),
+                                               "min_region_area": 0.0, "labelling": "free",
+                                               "stem_ratio": None, "sliver_width": None}),
     ("configs/paper.yaml (the paper's parameters, safe cells only)", ROOT / "configs" / "paper.yaml"),
 ]
 
@@ -52,14 +49,17 @@ def score(variant):
     from segmap.api import segment
     from segmap.evaluation import evaluate_pair, read_ground_truth
     from segmap.io import load_map
-    from segmap.params import from_mapping, resolve_params
+    from segmap.params import resolve_params
+
+    from loo import configure, constant_value
 
     name, changes = variant
     if isinstance(changes, Path):
         params = resolve_params(changes)
     else:
         base = resolve_params(ROOT / "configs" / "default.yaml").to_dict()
-        params = from_mapping({**base, **changes})
+        base.update({key: constant_value(key) for key in changes if "." in key})
+        params = configure({**base, **changes})
     rows = {}
     for kind in ("maps", "maps_furnished"):
         results = []

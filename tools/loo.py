@@ -31,6 +31,7 @@ segmap.evaluation. Nothing is kept between runs: every figure comes from the
 code as it is.
 """
 
+import importlib
 import math
 import statistics
 import sys
@@ -187,6 +188,41 @@ def _neighbours(values, default):
     return ((), tuple(v for v in values if not same_value(v, default)))
 
 
+#: The value each constant had before any run changed it: module.ATTRIBUTE -> value.
+_ORIGINAL = {}
+
+
+def configure(values):
+    """The :class:`~segmap.params.Params` of ``values``, after setting the constants among them.
+
+    A name with a dot is a constant of a segmap module (``fusion.SURE_FUSION``
+    is ``segmap.fusion.SURE_FUSION``): the shapes the stages look for, fixed
+    where they are defined, but chosen on the benchmark like the parameters,
+    so they are swept too. Every constant an earlier call changed is first put
+    back, so a worker process runs each setting as if it were its first.
+    """
+    for name, value in _ORIGINAL.items():
+        module, attribute = name.rsplit(".", 1)
+        setattr(importlib.import_module(f"segmap.{module}"), attribute, value)
+    for name, value in values.items():
+        if "." in name:
+            module, attribute = name.rsplit(".", 1)
+            _ORIGINAL.setdefault(name, constant_value(name))
+            setattr(importlib.import_module(f"segmap.{module}"), attribute, value)
+    return from_mapping({name: value for name, value in values.items() if "." not in name})
+
+
+def constant_value(name):
+    """The value the segmap constant ``name`` (``module.ATTRIBUTE``) is defined with."""
+    if name in _ORIGINAL:
+        return _ORIGINAL[name]
+    module, attribute = name.rsplit(".", 1)
+    try:
+        return getattr(importlib.import_module(f"segmap.{module}"), attribute)
+    except (ImportError, AttributeError):
+        raise LooError(f"segmap has no constant {name}; update the list") from None
+
+
 def read_sweep(path=SWEPT, config=CONFIG):
     """Read the list of swept parameters and build their grids around ``config``'s values.
 
@@ -205,9 +241,13 @@ def read_sweep(path=SWEPT, config=CONFIG):
     except (OSError, yaml.YAMLError) as error:
         raise LooError(f"{path}: cannot read the list of swept parameters ({error})") from None
     swept, fixed = data.get("swept") or {}, data.get("fixed") or {}
+    constants = data.get("constants") or {}
     factors = [float(f) for f in data.get("factors", (0.7, 0.85, 1.0, 1.15, 1.3))]
-    if not isinstance(swept, dict) or not isinstance(fixed, dict):
-        raise LooError(f"{path}: `swept` and `fixed` must be mappings of parameter names")
+    if not all(isinstance(part, dict) for part in (swept, fixed, constants)):
+        raise LooError(f"{path}: `swept`, `fixed` and `constants` must be mappings of names")
+    for name in constants:
+        base[name] = constant_value(name)
+    swept = {**swept, **constants}
     unknown = sorted((set(swept) | set(fixed)) - set(base))
     if unknown:
         raise LooError(f"{path} names parameters segmap does not have: {', '.join(unknown)}; "
@@ -237,7 +277,8 @@ def read_sweep(path=SWEPT, config=CONFIG):
         valid = []
         for value in values:
             try:
-                from_mapping({**base, name: value})
+                if "." not in name:
+                    from_mapping({**{k: v for k, v in base.items() if "." not in k}, name: value})
                 valid.append(value)
             except SegmapError:
                 dropped.append(f"{name}={show(value)}")
@@ -250,6 +291,7 @@ def read_sweep(path=SWEPT, config=CONFIG):
             plateau[name] = (tuple(v for v in ends[:1] if not same_value(v, default)),
                              tuple(v for v in ends[-1:] if not same_value(v, default)))
     unlisted = tuple(name for name in base if name not in swept and name not in fixed)
+    base = dict(base)
     return Sweep(base=base, grids=grids, plateau=plateau, fixed=tuple(fixed),
                  unlisted=unlisted, dropped=tuple(dropped))
 
@@ -298,7 +340,7 @@ def _warm_up(base):
     cells[2:-2, 82:-2] = FREE
     cells[30:50, 78:82] = FREE         # a door between two rooms
     cells[20:24, 120:124] = OCCUPIED   # a table
-    segment(OccupancyGrid(cells=cells, resolution=0.05), from_mapping(base))
+    segment(OccupancyGrid(cells=cells, resolution=0.05), configure(base))
 
 
 def _grid(kind, stem):
@@ -332,7 +374,7 @@ def run_case(changes, stem, kinds):
     """
     from segmap.api import segment
 
-    params = from_mapping({**_WORKER["base"], **dict(changes)})
+    params = configure({**_WORKER["base"], **dict(changes)})
     labels, out = {}, {}
     order = sorted(kinds, key=lambda kind: kind == "noise")  # noise compares with plain
     for kind in order:

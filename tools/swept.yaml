@@ -20,37 +20,31 @@ swept:
   bandwidth: {}
   # regions
   min_region_area: {}
-  fill_order: {values: [clearance, geodesic]}
   # clutter
   clutter_area: {}
-  clutter_elongation: {none: true}
-  label_clutter: {values: [true, false]}
   # fusion
   fusion_ratio: {none: true}
-  fusion_reach: {}
-  convex_fusion_below: {none: true}
-  convexity_loss: {}
-  compact_elongation: {}
+  convexity_loss: {none: true}
   # stems
   stem_ratio: {none: true, max: 0.99}
-  stem_min_area: {}
-  stem_elongation: {}
   # slivers
   sliver_width: {none: true}
-  sliver_area: {}
   # furniture
-  label_furniture: {values: [true, false]}
-  outline_solidity: {max: 1.0}
-  outline_rectangularity: {max: 1.0}
-  furniture_door_margin: {}
-  furniture_min_width: {}
   furniture_max_area: {}
-  furniture_elongation: {}
 
 fixed:
   working_resolution: the working grid's cell size trades detail for speed (a finer grid is slower), not chosen by score
-  epsilon: numerical tolerance of the mean-shift's convergence
-  max_iterations: numerical bound on a convergence path
   weighting: the reading of the paper's mean-shift (standard or its eq. 6), not a tuned value
-  fill: the method labels all free space (false is the paper's safe cells only)
+  labelling: what labels.png labels is the user's choice (rooms, free cells, or the paper's safe cells), not a tuned value
   unknown: what unknown cells mean is a property of the map, not of the benchmark
+
+# The shapes the stages look for: constants of segmap's modules (module.NAME), fixed where they
+# are defined, but chosen on this benchmark like the parameters, so they are swept too.
+constants:
+  clearance.COMPACT_CLUTTER: {}
+  fusion.SURE_FUSION: {max: 1.0}
+  fusion.ROOM_LIKE: {}
+  stems.CORRIDOR: {}
+  furniture.OUTLINE_SOLIDITY: {max: 1.0}
+  furniture.OUTLINE_RECTANGULARITY: {max: 1.0}
+  furniture.FURNITURE_ELONGATION: {}

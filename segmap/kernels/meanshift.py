@@ -21,7 +21,7 @@ NOT_SAFE = -1
 #: ``next_cell`` value of a safe cell that cannot move without crossing an
 #: obstacle at any bandwidth (the paper's isolated cell, discarded).
 ISOLATED = -2
-#: ``root`` value of a cell whose chain is longer than ``max_iterations``.
+#: ``root`` value of a cell whose chain is longer than ``max_iterations`` shifts.
 NOT_CONVERGED = -3
 
 # The eight unit steps, counter-clockwise from +col; index d and d +/- 1 are neighbours.
