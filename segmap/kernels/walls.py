@@ -1,0 +1,376 @@
+"""Numba kernels of the wall lines: runs of wall faces along a direction, and the openings between them.
+
+A direction ``(d_r, d_c)`` (a unit vector in (row, col)) and its normal
+``(n_r, n_c) = (d_c, -d_r)`` lay a rotated raster over the map: line ``rho``
+(an integer offset along the normal) and step ``t`` along the direction name
+the map cell nearest to ``t * d + rho * n``. For the direction of the rows
+(``d = (0, 1)``) the lines are the map's rows and the steps its columns. A
+line is *thick*: it looks ``band`` cells to either side of itself, so the face
+of a scanned wall that strays a cell or two is still one line.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True)
+def _cell(rho, t, d_r, d_c, height, width):
+    # The map cell at step t of line rho, or -1 outside the map.
+    r = int(np.floor(t * d_r + rho * d_c + 0.5))
+    c = int(np.floor(t * d_c - rho * d_r + 0.5))
+    if r < 0 or r >= height or c < 0 or c >= width:
+        return -1
+    return r * width + c
+
+
+@njit(cache=True)
+def _hit(mask, rho, t, d_r, d_c, band):
+    # Whether the thick line rho holds a True cell of mask at step t.
+    height, width = mask.shape
+    for j in range(-band, band + 1):
+        cell = _cell(rho + j, t, d_r, d_c, height, width)
+        if cell >= 0 and mask.flat[cell]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _state(obstacle, rho, t, d_r, d_c, band):
+    # 1 if the thick line holds an obstacle at step t, 0 if it is free there,
+    # -1 if it lies wholly outside the map.
+    height, width = obstacle.shape
+    inside = False
+    for j in range(-band, band + 1):
+        cell = _cell(rho + j, t, d_r, d_c, height, width)
+        if cell >= 0:
+            inside = True
+            if obstacle.flat[cell]:
+                return 1
+    return 0 if inside else -1
+
+
+@njit(cache=True)
+def _line_runs(faces, rho, t0, n_t, d_r, d_c, band, max_gap, min_length,
+               starts, stops, hits, exact, offset, write):
+    # Runs of face hits along one line whose holes are at most max_gap steps
+    # and whose length is at least min_length steps; returns their count.
+    count = 0
+    start = -1
+    last = -1
+    seen = 0
+    centred = 0
+    for k in range(n_t + 1):
+        hit = k < n_t and _hit(faces, rho, t0 + k, d_r, d_c, band)
+        if not hit and k < n_t:
+            continue
+        if start >= 0 and (k == n_t or k - last - 1 > max_gap):
+            if last - start + 1 >= min_length:
+                if write:
+                    starts[offset + count] = t0 + start
+                    stops[offset + count] = t0 + last
+                    hits[offset + count] = seen
+                    exact[offset + count] = centred
+                count += 1
+            start = -1
+        if k == n_t:
+            break
+        if start < 0:
+            start = k
+            seen = 0
+            centred = 0
+        last = k
+        seen += 1
+        if _hit(faces, rho, t0 + k, d_r, d_c, 0):
+            centred += 1
+    return count
+
+
+@njit(cache=True, parallel=True)
+def face_runs(faces, d_r, d_c, rho0, n_rho, t0, n_t, band, max_gap, min_length):
+    """Runs of wall-face cells along every line of one direction.
+
+    Parameters
+    ----------
+    faces : ndarray of bool, shape (H, W)
+        Wall-face cells facing along the direction.
+    d_r, d_c : float
+        The direction, a unit vector in (row, col).
+    rho0, n_rho : int
+        First line and number of lines covering the map.
+    t0, n_t : int
+        First step and number of steps covering the map.
+    band : int
+        Cells each line looks to either side of itself.
+    max_gap : int
+        Longest hole (steps without a face cell) inside one run.
+    min_length : int
+        Shortest run kept, in steps.
+
+    Returns
+    -------
+    lines, starts, stops, hits, exact : ndarray of int64
+        One entry per run, sorted by line then start: its line (``rho``), its
+        first and last step, the number of steps whose thick line holds a
+        face cell, and the number whose centre cell is one.
+    """
+    counts = np.zeros(n_rho, dtype=np.int64)
+    empty = np.zeros(0, dtype=np.int64)
+    for i in prange(n_rho):
+        counts[i] = _line_runs(faces, rho0 + i, t0, n_t, d_r, d_c, band, max_gap, min_length,
+                               empty, empty, empty, empty, 0, False)
+    offsets = np.zeros(n_rho + 1, dtype=np.int64)
+    for i in range(n_rho):
+        offsets[i + 1] = offsets[i] + counts[i]
+    total = offsets[n_rho]
+    lines = np.empty(total, dtype=np.int64)
+    starts = np.empty(total, dtype=np.int64)
+    stops = np.empty(total, dtype=np.int64)
+    hits = np.empty(total, dtype=np.int64)
+    exact = np.empty(total, dtype=np.int64)
+    for i in prange(n_rho):
+        _line_runs(faces, rho0 + i, t0, n_t, d_r, d_c, band, max_gap, min_length,
+                   starts, stops, hits, exact, offsets[i], True)
+        for k in range(offsets[i], offsets[i + 1]):
+            lines[k] = rho0 + i
+    return lines, starts, stops, hits, exact
+
+
+@njit(cache=True, parallel=True)
+def strongest_runs(lines, starts, stops, hits, exact, reach):
+    """Which runs are the strongest of the runs beside them (non-maximum suppression).
+
+    A face seen by a thick line is seen by its neighbours too, so each wall
+    face gives runs on several lines next to each other; the one holding the
+    most face cells is kept, of equals the one whose centre cells hold most
+    (the line through the face rather than beside it). Two runs are beside
+    each other when their lines are at most ``reach`` apart and they overlap
+    along the direction by more than half the shorter one. Remaining ties go
+    to the lower line, then the earlier start.
+
+    Parameters
+    ----------
+    lines, starts, stops, hits, exact : ndarray of int64
+        Runs sorted by line then start (:func:`face_runs`).
+    reach : int
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    n = lines.shape[0]
+    keep = np.ones(n, dtype=np.bool_)
+    if n == 0:
+        return keep
+    first_line = lines[0]
+    n_lines = lines[n - 1] - first_line + 1
+    # The runs of each line, from the sort: the spatial index of the comparisons.
+    first = np.zeros(n_lines + 1, dtype=np.int64)
+    for k in range(n):
+        first[lines[k] - first_line + 1] += 1
+    for i in range(n_lines):
+        first[i + 1] += first[i]
+    for k in prange(n):
+        line = lines[k] - first_line
+        length = stops[k] - starts[k] + 1
+        for other_line in range(max(line - reach, 0), min(line + reach, n_lines - 1) + 1):
+            for q in range(first[other_line], first[other_line + 1]):
+                if q == k or starts[q] > stops[k]:
+                    continue
+                overlap = min(stops[q], stops[k]) - max(starts[q], starts[k]) + 1
+                shorter = min(length, stops[q] - starts[q] + 1)
+                if 2 * overlap <= shorter:
+                    continue
+                if hits[q] != hits[k]:
+                    stronger = hits[q] > hits[k]
+                elif exact[q] != exact[k]:
+                    stronger = exact[q] > exact[k]
+                else:
+                    stronger = lines[q] < lines[k] or (lines[q] == lines[k] and starts[q] < starts[k])
+                if stronger:
+                    keep[k] = False
+                    break
+            if not keep[k]:
+                break
+    return keep
+
+
+@njit(cache=True)
+def _crossed(obstacle, rho, t, d_r, d_c, reach):
+    # Whether obstacle cells lie reach lines to both sides of line rho at step t:
+    # a wall crossing the line there, rather than one ending on it.
+    height, width = obstacle.shape
+    before = _cell(rho - reach, t, d_r, d_c, height, width)
+    after = _cell(rho + reach, t, d_r, d_c, height, width)
+    return before >= 0 and after >= 0 and obstacle.flat[before] and obstacle.flat[after]
+
+
+@njit(cache=True)
+def _first_stretch(obstacle, rho, t, step, t0, n_t, d_r, d_c, band, max_opening, skip):
+    # From step t on (moving by step = +1 or -1), past at most skip obstacle
+    # steps (the end of the wall itself), the free stretch up to the next
+    # obstacle: whether there is one of at most max_opening steps that ends
+    # at an obstacle inside the map, its first and its last step.
+    while skip >= 0 and 0 <= t - t0 < n_t and _state(obstacle, rho, t, d_r, d_c, band) == 1:
+        t += step
+        skip -= 1
+    first = t
+    free = 0
+    while 0 <= t - t0 < n_t:
+        state = _state(obstacle, rho, t, d_r, d_c, band)
+        if state < 0:
+            return False, first, t
+        if state == 1:
+            return free > 0, first, t - step
+        free += 1
+        if free > max_opening:
+            return False, first, t
+        t += step
+    return False, first, t
+
+
+@njit(cache=True)
+def line_openings(obstacle, d_r, d_c, rho0, n_rho, t0, n_t, lines, starts, stops,
+                  band, side, max_opening, skip):
+    """The openings of the wall lines of one direction.
+
+    From the end of every run the line is followed forward across free
+    stretches of at most ``max_opening`` steps and the obstacles between them
+    that end on the line (door jambs, the ends of cubicle walls), until
+    another run of the same line (within ``band`` lines) begins: each free
+    stretch passed is an *opening* (kind 0) of the line. A line that instead
+    runs into a wider free stretch, into a wall that crosses it (obstacle
+    ``side`` lines beyond it on both sides: the line has left the room it
+    bounds) or off the map has no openings there. Besides, the free stretch
+    from either end of a run to the first obstacle on its line, if at most
+    ``max_opening`` long, is an *extension* (kind 1): the line continued to
+    the next wall, as a room's boundary is drawn from a jamb to the wall
+    opposite.
+
+    Parameters
+    ----------
+    obstacle : ndarray of bool, shape (H, W)
+    d_r, d_c, rho0, n_rho, t0, n_t, band
+        As for :func:`face_runs`.
+    lines, starts, stops : ndarray of int64
+        The kept runs, sorted by line then start.
+    side : int
+        How far beside the thick line (cells past ``band``) a crossing wall is looked for.
+    max_opening : int
+        Longest free stretch across which a line continues, in steps.
+    skip : int
+        Obstacle steps an extension may pass at a run's end before its free
+        stretch (the rest of the wall's end beyond its face).
+
+    Returns
+    -------
+    ndarray of int64, shape (n, 4)
+        ``line, first step, last step, kind`` of each opening and extension.
+    """
+    # Steps of each line covered by a run, widened by band lines: where a walk
+    # has reached the line's continuation.
+    covered = np.zeros((n_rho, n_t), dtype=np.bool_)
+    for k in range(lines.shape[0]):
+        for j in range(-band, band + 1):
+            i = lines[k] - rho0 + j
+            if 0 <= i < n_rho:
+                for t in range(starts[k], stops[k] + 1):
+                    covered[i, t - t0] = True
+    found = []
+    stretches = np.empty((n_t, 2), dtype=np.int64)
+    for k in range(lines.shape[0]):
+        rho = lines[k]
+        i = rho - rho0
+        for step in (-1, 1):
+            begin = starts[k] - 1 if step < 0 else stops[k] + 1
+            ok, first, end = _first_stretch(obstacle, rho, begin, step, t0, n_t, d_r, d_c, band,
+                                            max_opening, skip)
+            if ok:
+                found.append((rho, min(first, end), max(first, end), 1))
+        t = stops[k] + 1
+        # Leave the run itself first: the thick line may still see its face.
+        while t - t0 < n_t and covered[i, t - t0]:
+            t += 1
+        n_stretches = 0
+        free = 0
+        reached = False
+        while t - t0 < n_t:
+            if covered[i, t - t0]:
+                reached = True
+                break
+            state = _state(obstacle, rho, t, d_r, d_c, band)
+            if state < 0:
+                break
+            if state == 0:
+                free += 1
+                if free > max_opening:
+                    break
+                if free == 1:
+                    stretches[n_stretches, 0] = t
+                    n_stretches += 1
+                stretches[n_stretches - 1, 1] = t
+            else:
+                if _crossed(obstacle, rho, t, d_r, d_c, band + side):
+                    break
+                free = 0
+            t += 1
+        if reached:
+            for p in range(n_stretches):
+                found.append((rho, stretches[p, 0], stretches[p, 1], 0))
+    result = np.empty((len(found), 4), dtype=np.int64)
+    for p in range(len(found)):
+        result[p, 0] = found[p][0]
+        result[p, 1] = found[p][1]
+        result[p, 2] = found[p][2]
+        result[p, 3] = found[p][3]
+    return result
+
+
+@njit(cache=True)
+def paint_pieces(pieces, d_r, d_c, out):
+    """Set True the cells of each piece ``(line, first, last, ...)`` of one direction in ``out``."""
+    height, width = out.shape
+    for p in range(pieces.shape[0]):
+        for t in range(pieces[p, 1], pieces[p, 2] + 1):
+            cell = _cell(pieces[p, 0], t, d_r, d_c, height, width)
+            if cell >= 0:
+                out.flat[cell] = True
+
+
+@njit(cache=True)
+def piece_sides(labels, pieces, d_r, d_c, reach):
+    """Cells of each label on either side of each piece, within ``reach`` lines of it.
+
+    The window of a piece spans its steps and ``reach`` lines to either side
+    (the piece's own line excluded).
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Labels >= 0 are counted.
+    pieces : ndarray of int64, shape (n, >= 3)
+        ``line, first step, last step`` of each piece of one direction.
+    d_r, d_c : float
+    reach : int
+
+    Returns
+    -------
+    ndarray of int64, shape (m, 3)
+        ``piece, label, side`` (0 before the line, 1 beyond), one row per cell counted.
+    """
+    height, width = labels.shape
+    total = 0
+    for p in range(pieces.shape[0]):
+        total += (pieces[p, 2] - pieces[p, 1] + 1) * 2 * reach
+    out = np.empty((total, 3), dtype=np.int64)
+    n = 0
+    for p in range(pieces.shape[0]):
+        for t in range(pieces[p, 1], pieces[p, 2] + 1):
+            for j in range(1, reach + 1):
+                for sign in (-1, 1):
+                    cell = _cell(pieces[p, 0] + sign * j, t, d_r, d_c, height, width)
+                    if cell >= 0 and labels.flat[cell] >= 0:
+                        out[n, 0] = p
+                        out[n, 1] = labels.flat[cell]
+                        out[n, 2] = 0 if sign < 0 else 1
+                        n += 1
+    return out[:n]

@@ -1,0 +1,503 @@
+"""Wall lines: the straight walls of a map and where a wall line continues across an opening.
+
+Buildings are bounded by straight walls that follow a few dominant
+directions. Where a wall line stops at an opening and the same line goes on
+on the other side (door jambs, a wall with a wide gap, the corridor's side
+wall past a row of cubicles), the opening is a room boundary however wide it
+is; a cut across a corridor has no such line along it. This is the cue of
+ROSE^2 (Luperto et al., "Robust Structure Identification and Room
+Segmentation of Cluttered Indoor Environments from Occupancy Grid Maps",
+RA-L 2022), which extends the map's wall lines across it and weighs each
+piece of a line by how much real wall it covers; here the lines are followed
+only as far as the next piece of the same wall, so an opening is marked
+only where a wall is interrupted.
+
+The steps, each over whole arrays or in a kernel (O(cells) per direction):
+
+1. *Wall faces*: obstacle cells beside free space, with the orientation of
+   the obstacle's edge there (the structure tensor of the obstacle mask,
+   smoothed over about ``roughness``, so a ragged scanned wall has one
+   orientation along it).
+2. *Dominant directions*: the peaks of the faces' orientation histogram.
+3. *Segments*: along each direction, runs of faces of that orientation on
+   one line (within ``roughness`` of it), with holes of at most ``max_gap``
+   and at least ``min_length`` long; of the runs a face gives on neighbouring
+   lines the strongest is kept.
+4. *Openings*: from the end of each segment its line is followed across free
+   stretches of at most ``max_opening`` and obstacles that end on the line,
+   until another segment of the same line begins; the free cells passed are
+   the line's openings.
+
+:func:`border_wall_cells` then tells, for each border between two basins,
+how many of its cells lie within ``line_distance`` of an opening: a border
+along a wall line that continues across it.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from .errors import SegmapError
+from .kernels.labels import border_cells, distance_to_false
+from .kernels.walls import face_runs, line_openings, paint_pieces, piece_sides, strongest_runs
+
+
+@dataclass(frozen=True)
+class WallParams:
+    """Parameters of the wall lines, in metres and degrees.
+
+    Attributes
+    ----------
+    min_length : float
+        Shortest wall segment (metres): a straight piece of wall face at
+        least this long is a wall; shorter ones (a door jamb's end, a chair)
+        only stop a line.
+    roughness : float
+        How far the face of a scanned wall strays from its straight line
+        (metres); also the scale over which face orientations are smoothed.
+    max_gap : float
+        Longest hole in a wall face (metres, scan drop-outs, a pipe) still
+        counted as one segment.
+    max_opening : float
+        Widest free stretch (metres) across which a wall line continues: a
+        door is about 1 m, a wide gap between two rooms 2-3 m.
+    angle_tolerance : float
+        Largest difference (degrees) between a face's orientation and a
+        direction for the face to count towards that direction.
+    min_direction_share : float
+        Share (0..1) of all wall faces that a direction must hold, within
+        ``angle_tolerance``, to be one of the map's dominant directions.
+    line_distance : float
+        A border cell within this distance (metres) of an opening lies on
+        the wall line.
+    """
+
+    min_length: float = 0.5
+    roughness: float = 0.05
+    max_gap: float = 0.15
+    max_opening: float = 3.0
+    angle_tolerance: float = 6.0
+    min_direction_share: float = 0.05
+    line_distance: float = 0.2
+
+    def __post_init__(self):
+        for name in ("min_length", "max_opening", "angle_tolerance", "min_direction_share",
+                     "line_distance"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise SegmapError(f"{name} must be a number > 0, got {value!r}")
+        for name in ("roughness", "max_gap"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise SegmapError(f"{name} must be a number >= 0, got {value!r}")
+        if not self.angle_tolerance < 45:
+            raise SegmapError(f"angle_tolerance must be below 45 degrees, got {self.angle_tolerance}")
+
+
+@dataclass(frozen=True, eq=False)
+class WallLines:
+    """The wall lines of one map.
+
+    Attributes
+    ----------
+    directions : ndarray of float64, shape (k,)
+        Dominant wall directions in radians in [0, pi): the angle of the
+        direction vector ``(d_row, d_col) = (sin a, cos a)``, so 0 runs along
+        the rows and pi / 2 along the columns, strongest first.
+    segments : ndarray of float64, shape (n, 4)
+        ``row0, col0, row1, col1`` of each wall segment, in cells.
+    segment_direction : ndarray of int64, shape (n,)
+        Index into ``directions`` of each segment.
+    pieces : ndarray of int64, shape (m, 5)
+        ``direction, line, first, last, kind`` of each free stretch of a wall
+        line: kind 0 an opening (the line goes on beyond it), kind 1 an
+        extension (from a segment's end to the next obstacle). ``line`` and
+        the steps ``first..last`` are in the direction's rotated raster
+        (cell ``t * d + line * n`` with ``d = (sin a, cos a)``,
+        ``n = (cos a, -sin a)``).
+    openings : ndarray of bool, shape (H, W)
+        Cells of the openings.
+    extensions : ndarray of bool, shape (H, W)
+        Cells of the extensions.
+    """
+
+    directions: np.ndarray
+    segments: np.ndarray
+    segment_direction: np.ndarray
+    pieces: np.ndarray
+    openings: np.ndarray
+    extensions: np.ndarray
+
+
+def wall_faces(obstacle, resolution, roughness=0.05):
+    """Obstacle cells beside free space and the orientation of the wall there.
+
+    Parameters
+    ----------
+    obstacle : ndarray of bool, shape (H, W)
+    resolution : float
+        Metres per cell.
+    roughness : float
+        Scale (metres) over which the orientation is averaged.
+
+    Returns
+    -------
+    faces : ndarray of bool, shape (H, W)
+        Obstacle cells with a free 4-neighbour.
+    angle : ndarray of float64, shape (H, W)
+        Orientation of the wall at each face cell, radians in [0, pi) as for
+        :attr:`WallLines.directions` (0 elsewhere).
+    coherence : ndarray of float64, shape (H, W)
+        How clearly oriented the wall is there, 0 (a corner, a speck) .. 1
+        (a straight edge); 0 off the faces.
+    """
+    obstacle = np.asarray(obstacle, dtype=bool)
+    free = ~obstacle
+    near_free = np.zeros_like(obstacle)
+    near_free[1:] |= free[:-1]
+    near_free[:-1] |= free[1:]
+    near_free[:, 1:] |= free[:, :-1]
+    near_free[:, :-1] |= free[:, 1:]
+    faces = obstacle & near_free
+    scale = max(roughness / resolution, 1.0)
+    smooth = ndimage.gaussian_filter(obstacle.astype(np.float32), 1.0, mode="nearest")
+    g_row = ndimage.sobel(smooth, axis=0, mode="nearest")
+    g_col = ndimage.sobel(smooth, axis=1, mode="nearest")
+    # The structure tensor: the edge's orientation averaged over the scale,
+    # which a single gradient of a stair-stepped scan would not give.
+    j_cc = ndimage.gaussian_filter(g_col * g_col, scale, mode="nearest")
+    j_rr = ndimage.gaussian_filter(g_row * g_row, scale, mode="nearest")
+    j_rc = ndimage.gaussian_filter(g_row * g_col, scale, mode="nearest")
+    cc, rr, rc = j_cc[faces], j_rr[faces], j_rc[faces]
+    # The gradient's angle, in the (col, row) frame of the direction vectors; the wall runs across it.
+    gradient = 0.5 * np.arctan2(2.0 * rc, cc - rr)
+    angle = np.zeros(obstacle.shape)
+    angle[faces] = np.mod(gradient + np.pi / 2, np.pi)
+    coherence = np.zeros(obstacle.shape)
+    coherence[faces] = np.hypot(cc - rr, 2.0 * rc) / np.maximum(cc + rr, 1e-12)
+    return faces, angle, coherence
+
+
+def dominant_directions(angle, weight, *, angle_tolerance=6.0, min_share=0.05):
+    """The peaks of a weighted histogram of wall orientations.
+
+    Parameters
+    ----------
+    angle : ndarray of float64
+        Orientations, radians in [0, pi).
+    weight : ndarray of float64
+        Weight of each orientation (the faces' coherence).
+    angle_tolerance : float
+        Degrees: a peak's share is the weight within this of it, and two
+        peaks are more than twice this apart.
+    min_share : float
+        Smallest share of the total weight a direction holds.
+
+    Returns
+    -------
+    ndarray of float64
+        Directions in radians, strongest first.
+    """
+    weight = np.asarray(weight, dtype=np.float64)
+    total = weight.sum()
+    if total <= 0:
+        return np.zeros(0)
+    # Tenths of a degree: a wall 30 m long drifts by a cell over a tenth of a degree.
+    bins = 1800
+    fine = np.bincount(np.floor(np.asarray(angle) / np.pi * bins).astype(np.int64) % bins,
+                       weights=weight, minlength=bins)
+    half = max(int(round(angle_tolerance * 10)), 1)
+    share = _circular_sum(fine, half) / total
+    peaks = []
+    for peak in np.argsort(-share, kind="stable"):
+        if share[peak] < min_share:
+            break
+        if all(min(abs(peak - other), bins - abs(peak - other)) > 2 * half for other in peaks):
+            peaks.append(int(peak))
+    angle = np.asarray(angle, dtype=np.float64)
+    doubled = 2.0 * angle
+    cos, sin = weight * np.cos(doubled), weight * np.sin(doubled)
+    # The peak itself is the densest 3 degrees near the window's peak, and the
+    # direction the weighted mean orientation there: a turned wall's
+    # stair-stepped faces scatter a few degrees around its orientation, and
+    # a wider mean would be pulled towards the next direction.
+    narrow = 15
+    dense = _circular_sum(fine, narrow)
+    result = []
+    for peak in peaks:
+        offsets = np.arange(-half, half + 1)
+        best = (peak + offsets[np.argmax(dense[(peak + offsets) % bins])]) % bins
+        centre = (best + 0.5) / bins * np.pi
+        near = _angle_difference(angle, centre) <= narrow * np.pi / bins
+        if near.any():
+            centre = float(np.mod(0.5 * math.atan2(sin[near].sum(), cos[near].sum()), np.pi))
+        if all(_angle_difference(centre, other) > math.radians(angle_tolerance) for other in result):
+            result.append(centre)
+    return np.array(result)
+
+
+def _circular_sum(histogram, half):
+    # Sum over a window of 2 * half + 1 bins around each bin, wrapping round.
+    window = np.ones(2 * half + 1)
+    return np.convolve(np.r_[histogram[-half:], histogram, histogram[:half]], window, mode="valid")
+
+
+def refine_direction(rows, cols, direction, span=3.0, step=0.1):
+    """The direction near ``direction`` along which the cells line up best.
+
+    Each candidate within ``span`` degrees, every ``step`` degrees, projects
+    the cells onto its normal in bins of one cell; the candidate whose
+    projection is sharpest (largest sum of squared bin counts, as a Hough
+    transform's peak) wins. The faces' own orientation is a degree or two off
+    on stair-stepped turned walls, which over 5 m is several cells.
+
+    Parameters
+    ----------
+    rows, cols : ndarray
+        The cells (wall faces of about that direction).
+    direction : float
+        Radians.
+    span, step : float
+        Degrees.
+
+    Returns
+    -------
+    float
+        Radians in [0, pi).
+    """
+    if len(rows) < 2:
+        return direction
+    rows, cols = np.asarray(rows, dtype=np.float64), np.asarray(cols, dtype=np.float64)
+    best, best_score = direction, -1.0
+    offsets = np.arange(-span, span + step / 2, step)
+    # Nearest to the faces' own orientation first, so that a tie keeps it.
+    for offset in offsets[np.argsort(np.abs(offsets), kind="stable")]:
+        a = direction + math.radians(offset)
+        rho = rows * math.cos(a) - cols * math.sin(a)
+        rho = rho - rho.min()
+        # Each cell shared between the two bins around it, so that only a line
+        # whose cells all fall on one bin centre scores the most.
+        low = np.floor(rho).astype(np.int64)
+        high_share = rho - low
+        counts = (np.bincount(low, weights=1.0 - high_share, minlength=low.max() + 2)
+                  + np.bincount(low + 1, weights=high_share, minlength=low.max() + 2))
+        score = float((counts * counts).sum())
+        if score > best_score * (1.0 + 1e-9):
+            best, best_score = a, score
+    return float(np.mod(best, np.pi))
+
+
+def _frame(shape, direction):
+    # The rotated raster of one direction: its unit vector and the ranges of
+    # lines and steps that cover the map.
+    d_r, d_c = math.sin(direction), math.cos(direction)
+    corners = np.array([[0, 0], [0, shape[1] - 1], [shape[0] - 1, 0], [shape[0] - 1, shape[1] - 1]],
+                       dtype=np.float64)
+    t = corners[:, 0] * d_r + corners[:, 1] * d_c
+    rho = corners[:, 0] * d_c - corners[:, 1] * d_r
+    rho0, t0 = int(math.floor(rho.min())) - 1, int(math.floor(t.min())) - 1
+    return d_r, d_c, rho0, int(math.ceil(rho.max())) + 2 - rho0, t0, int(math.ceil(t.max())) + 2 - t0
+
+
+def _angle_difference(a, b):
+    difference = np.abs(np.mod(a - b, np.pi))
+    return np.minimum(difference, np.pi - difference)
+
+
+def wall_lines(obstacle, resolution, params=None):
+    """The map's dominant directions, wall segments and the openings of their lines.
+
+    Parameters
+    ----------
+    obstacle : ndarray of bool, shape (H, W)
+        Obstacles at the map's resolution (walls; clutter left out, as
+        :attr:`segmap.clearance.WorkingGrid.map_obstacle` has them).
+    resolution : float
+        Metres per cell.
+    params : WallParams, optional
+
+    Returns
+    -------
+    WallLines
+    """
+    params = params or WallParams()
+    obstacle = np.ascontiguousarray(obstacle, dtype=bool)
+    faces, angle, coherence = wall_faces(obstacle, resolution, params.roughness)
+    directions = dominant_directions(angle[faces], coherence[faces],
+                                     angle_tolerance=params.angle_tolerance,
+                                     min_share=params.min_direction_share)
+    band = int(round(params.roughness / resolution))
+    max_gap = int(round(params.max_gap / resolution))
+    min_length = max(int(round(params.min_length / resolution)), 1)
+    max_opening = int(round(params.max_opening / resolution))
+    side = max(int(round(params.roughness / resolution)), 1) + 1
+    tolerance = math.radians(params.angle_tolerance)
+    openings = np.zeros(obstacle.shape, dtype=bool)
+    extensions = np.zeros(obstacle.shape, dtype=bool)
+    segments, segment_direction, pieces = [], [], []
+    refined = []
+    for k, direction in enumerate(directions.tolist()):
+        facing = faces & (_angle_difference(angle, direction) <= tolerance)
+        face_rows, face_cols = np.nonzero(facing)
+        direction = refine_direction(face_rows, face_cols, direction)
+        refined.append(direction)
+        facing = np.ascontiguousarray(faces & (_angle_difference(angle, direction) <= tolerance))
+        d_r, d_c, rho0, n_rho, t0, n_t = _frame(obstacle.shape, direction)
+        lines, starts, stops, hits, exact = face_runs(facing, d_r, d_c, rho0, n_rho, t0, n_t,
+                                                      band, max_gap, min_length)
+        keep = strongest_runs(lines, starts, stops, hits, exact, 2 * band)
+        lines, starts, stops = lines[keep], starts[keep], stops[keep]
+        found = line_openings(obstacle, d_r, d_c, rho0, n_rho, t0, n_t, lines, starts, stops,
+                              band, side, max_opening, max_gap + band)
+        paint_pieces(found[found[:, 3] == 0], d_r, d_c, openings)
+        paint_pieces(found[found[:, 3] == 1], d_r, d_c, extensions)
+        pieces.append(np.c_[np.full(found.shape[0], k, dtype=np.int64), found])
+        ends = np.stack([starts * d_r + lines * d_c, starts * d_c - lines * d_r,
+                         stops * d_r + lines * d_c, stops * d_c - lines * d_r], axis=1)
+        segments.append(ends.astype(np.float64))
+        segment_direction.append(np.full(lines.shape[0], k, dtype=np.int64))
+    openings &= ~obstacle
+    extensions &= ~obstacle
+    return WallLines(directions=np.array(refined),
+                     segments=np.concatenate(segments) if segments else np.zeros((0, 4)),
+                     segment_direction=(np.concatenate(segment_direction) if segment_direction
+                                        else np.zeros(0, dtype=np.int64)),
+                     pieces=(np.concatenate(pieces) if pieces else np.zeros((0, 5), dtype=np.int64)),
+                     openings=openings, extensions=extensions)
+
+
+def side_counts(labels, lines, reach_cells, kinds=(0,)):
+    """Cells of each label on either side of each wall-line piece, near it.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Basin (or region) of each cell, -1 for none.
+    lines : WallLines
+    reach_cells : int
+        How far to either side of a piece its cells are counted (cells).
+    kinds : tuple of int
+        Which pieces: 0 openings, 1 extensions.
+
+    Returns
+    -------
+    ndarray of int64, shape (m, 4)
+        ``piece, label, side, cells``, sorted, one row per piece, label and
+        side (0 before the line, 1 beyond) holding cells; ``piece`` indexes
+        ``lines.pieces``.
+    """
+    labels = np.ascontiguousarray(labels)
+    rows = []
+    for k, direction in enumerate(lines.directions.tolist()):
+        chosen = np.flatnonzero((lines.pieces[:, 0] == k) & np.isin(lines.pieces[:, 4], kinds))
+        if chosen.size == 0:
+            continue
+        found = piece_sides(labels, np.ascontiguousarray(lines.pieces[chosen, 1:4]),
+                            math.sin(direction), math.cos(direction), int(reach_cells))
+        found[:, 0] = chosen[found[:, 0]]
+        rows.append(found)
+    if not rows:
+        return np.zeros((0, 4), dtype=np.int64)
+    found = np.concatenate(rows)
+    keys, counts = np.unique(found, axis=0, return_counts=True)
+    return np.c_[keys, counts]
+
+
+def near_openings(openings, resolution, line_distance=0.2):
+    """Cells within ``line_distance`` (metres) of an opening of a wall line."""
+    if not openings.any():
+        return np.zeros(openings.shape, dtype=bool)
+    return distance_to_false(np.ascontiguousarray(~openings)) <= line_distance / resolution
+
+
+def border_wall_cells(basin_labels, pairs, on_line):
+    """For each touching pair of basins, its border cells and how many of them lie on a wall line.
+
+    Parameters
+    ----------
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each cell, -1 for none.
+    pairs : ndarray of int64, shape (n, 2)
+        Touching pairs ``(a, b)``, ``a < b``, sorted (:func:`segmap.regions.label_adjacency`).
+    on_line : ndarray of bool, shape (H, W)
+        Cells near an opening (:func:`near_openings`).
+
+    Returns
+    -------
+    cells, on : ndarray of int64, shape (n,)
+        Border cells of each pair (cells of either basin with an 8-neighbour
+        in the other; a cell touching several basins counts for the lowest)
+        and how many of them are ``on_line``.
+    """
+    labels = np.ascontiguousarray(basin_labels)
+    n = pairs.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    cells, others = border_cells(labels)
+    own = labels.ravel()[cells].astype(np.int64)
+    lo, hi = np.minimum(own, others), np.maximum(own, others)
+    base = int(max(pairs.max(), hi.max() if hi.size else 0)) + 1
+    keys = pairs[:, 0] * base + pairs[:, 1]
+    index = np.clip(np.searchsorted(keys, lo * base + hi), 0, n - 1)
+    valid = keys[index] == lo * base + hi
+    index, cells = index[valid], cells[valid]
+    total = np.bincount(index, minlength=n).astype(np.int64)
+    on = np.bincount(index, weights=on_line.ravel()[cells], minlength=n).astype(np.int64)
+    return total, on
+
+
+class LineSides:
+    """Which side of each wall-line piece the cells of each region lie on, as regions fuse.
+
+    Parameters
+    ----------
+    counts : ndarray of int64, shape (m, 4)
+        ``piece, basin, side, cells`` (:func:`side_counts`).
+    n_basins : int
+    """
+
+    def __init__(self, counts, n_basins):
+        self._sides = {}
+        for piece, basin, side, cells in counts.tolist():
+            entry = self._sides.setdefault(basin, {}).setdefault(piece, [0, 0])
+            entry[side] += cells
+
+    def separation(self, a, b, min_share=0.1):
+        """How cleanly one wall-line piece puts ``a`` on one side and ``b`` on the other.
+
+        For each piece near both regions, the smaller of the share of ``a``'s
+        cells on its side and of ``b``'s on the other, for the better
+        assignment of sides; the largest over the pieces. A piece counts
+        only where each region holds at least ``min_share`` of the two's
+        cells near it.
+
+        Returns
+        -------
+        float
+            0 (no piece between them) .. 1 (a piece separates them cleanly).
+        """
+        sides_a, sides_b = self._sides.get(a, {}), self._sides.get(b, {})
+        if len(sides_b) < len(sides_a):
+            sides_a, sides_b = sides_b, sides_a
+        best = 0.0
+        for piece, (a0, a1) in sides_a.items():
+            other = sides_b.get(piece)
+            if other is None:
+                continue
+            b0, b1 = other
+            na, nb = a0 + a1, b0 + b1
+            if min(na, nb) < min_share * (na + nb):
+                continue
+            best = max(best, min(a0 / na, b1 / nb), min(a1 / na, b0 / nb))
+        return best
+
+    def fused(self, keep, gone):
+        """Record that region ``gone`` joined ``keep``."""
+        joined = self._sides.pop(gone, {})
+        kept = self._sides.setdefault(keep, {})
+        for piece, (s0, s1) in joined.items():
+            entry = kept.setdefault(piece, [0, 0])
+            entry[0] += s0
+            entry[1] += s1

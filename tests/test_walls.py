@@ -1,0 +1,212 @@
+"""Wall lines (segmap.walls): directions, segments, openings, and what they say about borders.
+
+The maps are built here from rectangles in metres, optionally turned by an
+angle, at 0.05 m: a corridor with doors, a row of cubicles open onto a
+corridor, two rooms behind a wall with a wide gap.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from segmap.errors import SegmapError
+from segmap.walls import (LineSides, WallParams, border_wall_cells, near_openings, side_counts,
+                          wall_lines)
+
+RES = 0.05
+
+
+def plan(size, walls, angle=0.0):
+    """Obstacle mask of ``size`` (rows, cols) cells: walls (r0, c0, r1, c1) in metres, turned by ``angle`` degrees.
+
+    Everything outside the plan's outer wall is an obstacle (as an unknown
+    canvas is), so a turned plan sits in a block of obstacle.
+    """
+    rows, cols = np.mgrid[:size[0], :size[1]].astype(float)
+    centre = (np.array(size) - 1) / 2.0
+    a = math.radians(angle)
+    # Plan coordinates of each cell: turn the cell about the centre by -angle.
+    dr, dc = rows - centre[0], cols - centre[1]
+    pr = (dr * math.cos(a) - dc * math.sin(a) + centre[0]) * RES
+    pc = (dr * math.sin(a) + dc * math.cos(a) + centre[1]) * RES
+    obstacle = np.zeros(size, dtype=bool)
+    for r0, c0, r1, c1 in walls:
+        obstacle |= (pr >= r0) & (pr < r1) & (pc >= c0) & (pc < c1)
+    return obstacle
+
+
+def outline(r0, c0, r1, c1, t=0.15):
+    """The four walls of a box from (r0, c0) to (r1, c1) metres, and solid space beyond them."""
+    big = 100.0
+    return [(r0 - big, -big, r0 + t, big), (r1 - t, -big, r1 + big, big),
+            (-big, c0 - big, big, c0 + t), (-big, c1 - t, big, c1 + big)]
+
+
+def corridor_with_doors(angle=0.0):
+    """A 2 m corridor along 16 m, four rooms above it, each with a 0.9 m door."""
+    walls = outline(1.0, 1.0, 9.0, 17.0)
+    walls.append((6.0, 1.0, 6.15, 17.0))            # the corridor's upper wall
+    for k in range(1, 4):                            # walls between the rooms
+        walls.append((1.0, 1.0 + 4 * k, 6.0, 1.15 + 4 * k))
+    doors = [(6.0, 2.5 + 4 * k, 6.15, 3.4 + 4 * k) for k in range(4)]
+    obstacle = plan((200, 380), walls, angle)
+    for door in doors:
+        obstacle &= ~plan((200, 380), [door], angle)
+    return obstacle, doors
+
+
+def cubicles():
+    """A corridor whose upper side is a row of four 2.5 m cubicles open along their whole width.
+
+    The cubicle walls end on the line of the corridor's side wall, which goes
+    on for 2 m beyond the row at both ends.
+    """
+    walls = outline(1.0, 1.0, 8.0, 16.0)
+    walls.append((4.0, 1.0, 4.15, 3.0))              # the corridor's side wall, left of the row
+    walls.append((4.0, 13.0, 4.15, 16.0))            # and right of it
+    for k in range(5):                               # cubicle walls, 0.15 m thick, ending on the line
+        c = 3.0 + 2.5 * k
+        walls.append((1.0, c - 0.15 if k == 4 else c, 4.15, c + 0.15 if k < 4 else c))
+    return plan((180, 340), walls), [(4.0, 3.15 + 2.5 * k, 4.15, 5.5 + 2.5 * k) for k in range(4)]
+
+
+def two_rooms(gap):
+    """Two 6 x 5 m rooms side by side; the wall between them has a central gap ``gap`` m wide."""
+    walls = outline(1.0, 1.0, 6.0, 13.0)
+    top = 1.0 + (5.0 - gap) / 2
+    walls += [(1.0, 7.0, top, 7.15), (top + gap, 7.0, 6.0, 7.15)]
+    return plan((140, 280), walls), (top, 7.0, top + gap, 7.15)
+
+
+def cells_of(box, shape, angle=0.0):
+    return plan(shape, [box], angle)
+
+
+def off(direction, degrees):
+    """Degrees between a direction (radians) and ``degrees``, modulo 180."""
+    difference = abs(math.degrees(direction) - degrees) % 180.0
+    return min(difference, 180.0 - difference)
+
+
+def test_corridor_directions_and_segments():
+    obstacle, _ = corridor_with_doors()
+    lines = wall_lines(obstacle, RES)
+    assert len(lines.directions) == 2
+    assert min(off(d, 0.0) for d in lines.directions) < 0.5
+    assert min(off(d, 90.0) for d in lines.directions) < 0.5
+    # The corridor's upper wall is long: some segment along the rows lies on it, 2-4 m long
+    # between the doors.
+    rows_direction = int(np.argmin([off(d, 0.0) for d in lines.directions]))
+    along = lines.segments[lines.segment_direction == rows_direction]
+    on_wall = along[(np.abs(along[:, 0] - 121) <= 3) & (np.abs(along[:, 2] - 121) <= 3)]
+    lengths = np.abs(on_wall[:, 3] - on_wall[:, 1]) * RES
+    assert on_wall.shape[0] >= 4
+    assert lengths.max() >= 2.5
+    assert lengths.max() <= 16.0
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0])
+def test_door_gaps_are_openings_and_the_corridor_is_not(angle):
+    obstacle, doors = corridor_with_doors(angle)
+    lines = wall_lines(obstacle, RES)
+    if angle:
+        assert min(off(d, angle) for d in lines.directions) < 0.5
+        assert min(off(d, 90.0 + angle) for d in lines.directions) < 0.5
+    near = near_openings(lines.openings, RES, 0.1)
+    for door in doors:
+        gap = cells_of(door, obstacle.shape, angle) & ~obstacle
+        # Every door's gap lies on a wall line that goes on at both of its sides.
+        assert near[gap].mean() > 0.9
+    # The corridor itself is free of openings: nothing runs along or across its middle.
+    middle = cells_of((7.3, 2.0, 7.7, 16.0), obstacle.shape, angle)
+    assert not lines.openings[middle].any()
+
+
+def test_cubicle_fronts_are_openings():
+    obstacle, fronts = cubicles()
+    lines = wall_lines(obstacle, RES)
+    near = near_openings(lines.openings, RES, 0.1)
+    for front in fronts:
+        line = cells_of(front, obstacle.shape) & ~obstacle
+        assert near[line].mean() > 0.9
+    # The cubicles' own insides hold no opening (their walls end on the line, not in them).
+    assert not lines.openings[cells_of((1.5, 3.5, 3.5, 12.5), obstacle.shape)].any()
+
+
+def test_wide_gap_is_an_opening_up_to_max_opening():
+    obstacle, gap = two_rooms(2.5)
+    lines = wall_lines(obstacle, RES)
+    cells = cells_of(gap, obstacle.shape) & ~obstacle
+    assert near_openings(lines.openings, RES, 0.1)[cells].mean() > 0.9
+    narrow = wall_lines(obstacle, RES, WallParams(max_opening=2.0))
+    assert not narrow.openings[cells].any()
+
+
+def test_ragged_walls_still_give_the_doors():
+    obstacle, doors = corridor_with_doors()
+    rng = np.random.default_rng(4)
+    # Dents and bumps of one cell along every wall face, as a scan draws them.
+    faces = obstacle ^ np.roll(obstacle, 1, axis=0)
+    flip = faces & (rng.random(obstacle.shape) < 0.3)
+    ragged = obstacle ^ flip
+    lines = wall_lines(ragged, RES)
+    near = near_openings(lines.openings, RES, 0.15)
+    hit = [near[cells_of(door, obstacle.shape) & ~ragged].mean() for door in doors]
+    assert min(hit) > 0.8
+
+
+def test_separation_tells_a_door_from_a_cut_across_the_corridor():
+    obstacle, doors = corridor_with_doors()
+    lines = wall_lines(obstacle, RES)
+    # Labels: 0 the corridor's left half, 1 its right half, 2 the first room.
+    labels = np.full(obstacle.shape, -1, dtype=np.int32)
+    corridor = cells_of((6.15, 1.15, 8.85, 16.85), obstacle.shape) & ~obstacle
+    labels[corridor] = 0
+    labels[corridor & cells_of((0.0, 9.0, 20.0, 20.0), obstacle.shape)] = 1
+    room = cells_of((1.15, 1.15, 6.0, 5.0), obstacle.shape) & ~obstacle
+    labels[room] = 2
+    # The door's own cells go with the room, as the fill would give them to either side.
+    labels[cells_of(doors[0], obstacle.shape) & ~obstacle] = 2
+    sides = LineSides(side_counts(labels, lines, round(1.0 / RES)), 3)
+    assert sides.separation(0, 2) > 0.9
+    assert sides.separation(0, 1) == 0.0
+    # Once the room has joined the corridor's left half, that region and the right half are
+    # still not separated by a wall line.
+    sides.fused(0, 2)
+    assert sides.separation(0, 1) == 0.0
+
+
+def test_border_wall_cells_counts_the_border_along_the_line():
+    obstacle, gap = two_rooms(2.5)
+    lines = wall_lines(obstacle, RES)
+    labels = np.full(obstacle.shape, -1, dtype=np.int32)
+    free = ~obstacle
+    labels[free & cells_of((0.0, 0.0, 20.0, 7.075), obstacle.shape)] = 0
+    labels[free & ~cells_of((0.0, 0.0, 20.0, 7.075), obstacle.shape)] = 1
+    cells, on = border_wall_cells(labels, np.array([[0, 1]]), near_openings(lines.openings, RES))
+    assert cells[0] > 0
+    assert on[0] == cells[0]
+
+
+def test_empty_and_solid_maps_have_no_lines():
+    for obstacle in (np.zeros((50, 60), dtype=bool), np.ones((50, 60), dtype=bool)):
+        lines = wall_lines(obstacle, RES)
+        assert lines.directions.size == 0
+        assert lines.segments.shape == (0, 4)
+        assert not lines.openings.any()
+
+
+def test_same_lines_every_run():
+    obstacle, _ = cubicles()
+    first, second = wall_lines(obstacle, RES), wall_lines(obstacle.copy(), RES)
+    assert np.array_equal(first.segments, second.segments)
+    assert np.array_equal(first.pieces, second.pieces)
+    assert np.array_equal(first.openings, second.openings)
+
+
+@pytest.mark.parametrize("changes", [{"min_length": 0}, {"max_opening": -1.0}, {"roughness": -0.1},
+                                     {"angle_tolerance": 50.0}, {"line_distance": True}])
+def test_bad_parameters_are_one_line_errors(changes):
+    with pytest.raises(SegmapError):
+        WallParams(**changes)

@@ -1,0 +1,109 @@
+"""Research tool: wall-line rules in the fusion decision, scored end to end, in sample and leave-one-map-out.
+
+Each policy decides every fusion through tools/border_features.py's
+recording decision object (the ``convexity`` hook of
+:func:`segmap.fusion.fuse_by_saddle`); the shared benchmark half is segmented
+with configs/default.yaml otherwise and scored with segmap.evaluation
+(plain and furnished maps, both against the plain ground truth).
+
+For the leave-one-map-out figures, the policy of the grid that scores best
+on the other nine maps (mean of (R + P + MCC) / 3 over their plain and
+furnished versions) is the one the held-out map is scored with. It prints
+per policy the in-sample means, then the leave-one-map-out means and which
+policy each held-out map got. Per-map results go to out/wall_eval/results.csv.
+"""
+
+import argparse
+import csv
+import os
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tools"))
+
+BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
+OUT = ROOT / "out" / "wall_eval"
+KINDS = ("maps", "maps_furnished")
+
+
+def policy_of(name):
+    """``name`` -> policy(row) -> bool. Names: baseline, open:W:CAP, ext:W:CAP."""
+    if name == "baseline":
+        return lambda row: bool(row["baseline"])
+    kind, w, cap = name.split(":")
+    feature = {"open": "sep_open", "ext": "sep_ext"}[kind]
+    w, cap = float(w), float(cap)
+    return lambda row: bool(row["baseline"]) and not (row[feature] >= w and row["score"] < cap)
+
+
+def score_one(job):
+    import border_features as bf
+    from segmap.evaluation import evaluate_pair, read_ground_truth
+    from segmap.params import resolve_params
+
+    name, kind, stem = job
+    params = resolve_params(ROOT / "configs" / "default.yaml")
+    truth = BENCHMARK / "ground_truth" / f"{stem}.png"
+    labels, _ = bf.run_map(BENCHMARK / kind / f"{stem}.png", params, policy_of(name))
+    result = evaluate_pair(labels, read_ground_truth(truth))
+    return name, kind, stem, {key: result[key] for key in ("bormann_recall", "bormann_precision",
+                                                           "maoris_mcc")}
+
+
+def summary(rows):
+    recall = 100 * statistics.fmean(r["bormann_recall"] for r in rows)
+    precision = 100 * statistics.fmean(r["bormann_precision"] for r in rows)
+    mcc = [r["maoris_mcc"] for r in rows]
+    return f"{recall:.1f} / {precision:.1f} | {statistics.fmean(mcc):.3f} / {statistics.median(mcc):.3f}"
+
+
+def objective(results, name, stems):
+    values = [(r["bormann_recall"] + r["bormann_precision"] + r["maoris_mcc"]) / 3
+              for kind in KINDS for stem in stems for r in [results[name, kind, stem]]]
+    return statistics.fmean(values)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+",
+                        default=["baseline", "open:0.6:0.95", "open:0.6:9", "open:0.8:0.95",
+                                 "open:0.8:9", "ext:0.8:0.87", "ext:0.9:0.87", "ext:0.8:0.95",
+                                 "ext:0.9:0.95"])
+    parser.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    stems = sorted(p.stem for p in (BENCHMARK / "ground_truth").glob("*.png"))
+    jobs = [(name, kind, stem) for name in args.policies for kind in KINDS for stem in stems]
+    results = {}
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for name, kind, stem, scores in pool.map(score_one, jobs):
+            results[name, kind, stem] = scores
+    OUT.mkdir(parents=True, exist_ok=True)
+    with open(OUT / "results.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["policy", "kind", "map", "R", "P", "MCC"])
+        for (name, kind, stem), s in sorted(results.items()):
+            writer.writerow([name, kind, stem, f"{s['bormann_recall']:.5f}",
+                             f"{s['bormann_precision']:.5f}", f"{s['maoris_mcc']:.5f}"])
+    print("| policy | plain R / P | plain MCC mean / median | furnished R / P | furnished MCC mean / median |")
+    print("|---|---|---|---|---|")
+    for name in args.policies:
+        cells = [summary([results[name, kind, stem] for stem in stems]) for kind in KINDS]
+        print(f"| {name} (in sample) | {cells[0]} | {cells[1]} |")
+    chosen = {}
+    for stem in stems:
+        train = [s for s in stems if s != stem]
+        chosen[stem] = max(args.policies, key=lambda name: (objective(results, name, train),
+                                                             name == "baseline"))
+    cells = [summary([results[chosen[stem], kind, stem] for stem in stems]) for kind in KINDS]
+    print(f"| leave-one-map-out choice | {cells[0]} | {cells[1]} |")
+    print("chosen per held-out map:", ", ".join(f"{stem}: {chosen[stem]}" for stem in stems))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
