@@ -26,11 +26,31 @@ The steps, each over whole arrays or in a kernel (O(cells) per direction):
 4. *Openings*: from the end of each segment its line is followed across free
    stretches of at most ``max_opening`` and obstacles that end on the line,
    until another segment of the same line begins; the free cells passed are
-   the line's openings.
+   the line's openings. The free stretch from a segment's end to the next
+   obstacle (at most ``max_opening``) is an *extension*: the line drawn on
+   to the wall opposite, as a person closes off a room open on one side.
 
-:func:`border_wall_cells` then tells, for each border between two basins,
-how many of its cells lie within ``line_distance`` of an opening: a border
-along a wall line that continues across it.
+:func:`border_wall_cells` tells, for each border between two basins, how
+many of its cells lie within ``line_distance`` of an opening.
+:class:`LineSides` tells how cleanly a piece of a line (an opening or an
+extension) puts two regions on its two sides, which does not need the
+border to lie on the line (the mean-shift's borders in a wide opening are
+often a metre or two off it), and keeps track as regions fuse;
+:class:`WallTest` is a fusion decision built on it, for the ``convexity``
+hook of :func:`segmap.fusion.fuse_by_saddle`. :func:`snap_borders` moves a
+border that runs near a piece onto it.
+
+Measured on the shared benchmark half (tools/border_features.py,
+tools/wall_eval.py), none of these beats the fusion's own decision out of
+sample: most wrong fusions there are across openings wider than a door that
+no collinear wall bounds on both sides (a room open to a ring corridor, a
+row of 5 m cubicles); refusing fusion where a line separates two regions
+changes almost nothing with strict thresholds and keeps about as many right
+fusions apart as wrong ones with loose ones (extensions cross corridors
+wherever a partition is aligned with nothing); moving borders onto the
+lines straightens them but costs MCC on other maps. They are
+kept here as the measured baseline for a cue that would need to decide
+where borders lie, not only whether two regions fuse.
 """
 
 import math
@@ -41,7 +61,8 @@ from scipy import ndimage
 
 from .errors import SegmapError
 from .kernels.labels import border_cells, distance_to_false
-from .kernels.walls import face_runs, line_openings, paint_pieces, piece_sides, strongest_runs
+from .kernels.walls import (face_runs, line_openings, paint_pieces, piece_sides, snap_to_pieces,
+                            strongest_runs)
 
 
 @dataclass(frozen=True)
@@ -301,6 +322,23 @@ def _frame(shape, direction):
     return d_r, d_c, rho0, int(math.ceil(rho.max())) + 2 - rho0, t0, int(math.ceil(t.max())) + 2 - t0
 
 
+def _line_spans(rows, cols, d_r, d_c, rho0, n_rho, t0, band):
+    # For each line of the rotated raster, the steps (from t0) where its thick
+    # line can meet one of the cells: [lo, hi), empty where it meets none.
+    lo = np.full(n_rho, np.iinfo(np.int64).max, dtype=np.int64)
+    hi = np.zeros(n_rho, dtype=np.int64)
+    if len(rows) == 0:
+        return np.zeros(n_rho, dtype=np.int64), hi
+    rho = np.rint(rows * d_c - cols * d_r).astype(np.int64) - rho0
+    t = rows * d_r + cols * d_c - t0
+    first, last = np.floor(t).astype(np.int64) - 1, np.ceil(t).astype(np.int64) + 2
+    for j in range(-band - 1, band + 2):
+        line = np.clip(rho + j, 0, n_rho - 1)
+        np.minimum.at(lo, line, first)
+        np.maximum.at(hi, line, last)
+    return np.maximum(lo, 0), hi
+
+
 def _angle_difference(a, b):
     difference = np.abs(np.mod(a - b, np.pi))
     return np.minimum(difference, np.pi - difference)
@@ -338,14 +376,18 @@ def wall_lines(obstacle, resolution, params=None):
     extensions = np.zeros(obstacle.shape, dtype=bool)
     segments, segment_direction, pieces = [], [], []
     refined = []
+    face_rows, face_cols = np.nonzero(faces)
+    face_angle = angle[face_rows, face_cols]
     for k, direction in enumerate(directions.tolist()):
-        facing = faces & (_angle_difference(angle, direction) <= tolerance)
-        face_rows, face_cols = np.nonzero(facing)
-        direction = refine_direction(face_rows, face_cols, direction)
+        near = _angle_difference(face_angle, direction) <= tolerance
+        direction = refine_direction(face_rows[near], face_cols[near], direction)
         refined.append(direction)
-        facing = np.ascontiguousarray(faces & (_angle_difference(angle, direction) <= tolerance))
+        near = _angle_difference(face_angle, direction) <= tolerance
+        facing = np.zeros(obstacle.shape, dtype=bool)
+        facing[face_rows[near], face_cols[near]] = True
         d_r, d_c, rho0, n_rho, t0, n_t = _frame(obstacle.shape, direction)
-        lines, starts, stops, hits, exact = face_runs(facing, d_r, d_c, rho0, n_rho, t0, n_t,
+        lo, hi = _line_spans(face_rows[near], face_cols[near], d_r, d_c, rho0, n_rho, t0, band)
+        lines, starts, stops, hits, exact = face_runs(facing, d_r, d_c, rho0, n_rho, t0, lo, hi,
                                                       band, max_gap, min_length)
         keep = strongest_runs(lines, starts, stops, hits, exact, 2 * band)
         lines, starts, stops = lines[keep], starts[keep], stops[keep]
@@ -501,3 +543,114 @@ class LineSides:
             entry = kept.setdefault(piece, [0, 0])
             entry[0] += s0
             entry[1] += s1
+
+
+def snap_borders(labels, lines, reach_cells, kinds=(0,), min_share=0.25):
+    """Move borders between labels onto the wall-line pieces they run near (in place).
+
+    Near a piece (within ``reach_cells`` of it, along its length) the label
+    holding most of one side is that side's; the other side's is the label
+    holding most of it, or, where one label holds most of both sides (the
+    border lies well beyond the line), the next label of the side it holds
+    least of. Where two labels are found so, each holding at least
+    ``min_share`` of its side, their cells in the window swap sides so that
+    their border runs along the piece: the mean-shift puts a border
+    somewhere in an opening, the wall line says where.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Basin of each cell, -1 for none; modified in place.
+    lines : WallLines
+    reach_cells : int
+    kinds : tuple of int
+        Which pieces: 0 openings, 1 extensions.
+    min_share : float
+        Share of a side's labelled cells each of the two labels must hold there.
+
+    Returns
+    -------
+    int
+        Cells relabelled.
+    """
+    counts = side_counts(labels, lines, reach_cells, kinds)
+    if counts.shape[0] == 0:
+        return 0
+    n_pieces = lines.pieces.shape[0]
+    before = np.full(n_pieces, -1, dtype=np.int64)
+    after = np.full(n_pieces, -1, dtype=np.int64)
+    starts = np.flatnonzero(np.r_[True, counts[1:, 0] != counts[:-1, 0]])
+    ends = np.r_[starts[1:], counts.shape[0]]
+    # One decision per piece (a few per wall line, not per cell).
+    for first, last in zip(starts.tolist(), ends.tolist()):
+        rows = counts[first:last]
+        sides = [rows[rows[:, 2] == side] for side in (0, 1)]
+        if any(side.shape[0] == 0 for side in sides):
+            continue
+        totals = [float(side[:, 3].sum()) for side in sides]
+        top = [int(side[np.argmax(side[:, 3]), 1]) for side in sides]
+        pick = list(top)
+        if top[0] == top[1]:
+            # One label holds most of both sides: the other label is the
+            # strongest rival on the side where that label is weaker.
+            share = [float(side[side[:, 1] == top[0], 3].sum()) / total
+                     for side, total in zip(sides, totals)]
+            weak = int(np.argmin(share))
+            rivals = sides[weak][sides[weak][:, 1] != top[0]]
+            if rivals.shape[0] == 0:
+                continue
+            pick[weak] = int(rivals[np.argmax(rivals[:, 3]), 1])
+        held = [float(side[side[:, 1] == label, 3].sum()) / total
+                for side, label, total in zip(sides, pick, totals)]
+        if min(held) >= min_share:
+            before[counts[first, 0]], after[counts[first, 0]] = pick
+    moved = 0
+    for k, direction in enumerate(lines.directions.tolist()):
+        chosen = np.flatnonzero((lines.pieces[:, 0] == k) & (before >= 0))
+        if chosen.size:
+            moved += snap_to_pieces(labels, np.ascontiguousarray(lines.pieces[chosen, 1:4]),
+                                    math.sin(direction), math.cos(direction), int(reach_cells),
+                                    before[chosen].copy(), after[chosen].copy())
+    return moved
+
+
+class WallTest:
+    """A fusion decision that keeps apart two regions a wall line separates.
+
+    It plugs into :func:`segmap.fusion.fuse_by_saddle` as its ``convexity``
+    object (``allows(a, b, score)`` and ``fused(keep, gone)``) and wraps the
+    decision that would be made without it (a
+    :class:`segmap.fusion.ConvexityTest`, or none): a pair whose border
+    scores below ``below`` is refused when a wall-line piece puts the two
+    regions on its two sides with a separation (:meth:`LineSides.separation`)
+    of at least ``min_separation``; otherwise the wrapped decision decides.
+
+    Parameters
+    ----------
+    sides : LineSides
+        Which side of each piece the basins lie on (:func:`side_counts`).
+    min_separation : float
+        0..1; 0.9 keeps apart only pairs a piece separates almost cleanly.
+    below : float
+        Borders scoring at least this fuse whatever the wall lines say.
+    inner : object, optional
+        The wrapped decision, with ``allows`` and ``fused``.
+    """
+
+    def __init__(self, sides, *, min_separation=0.9, below=0.87, inner=None):
+        self.sides = sides
+        self.min_separation = min_separation
+        self.below = below
+        self.inner = inner
+
+    def allows(self, a, b, score):
+        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?"""
+        if score < self.below and self.sides.separation(a, b) >= self.min_separation:
+            return False
+        return True if self.inner is None else self.inner.allows(a, b, score)
+
+    def fused(self, keep, gone):
+        """Record that region ``gone`` joined ``keep``."""
+        self.sides.fused(keep, gone)
+        if self.inner is not None:
+            self.inner.fused(keep, gone)

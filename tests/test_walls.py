@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from segmap.errors import SegmapError
-from segmap.walls import (LineSides, WallParams, border_wall_cells, near_openings, side_counts,
-                          wall_lines)
+from segmap.fusion import fuse_by_saddle
+from segmap.regions import Partition
+from segmap.walls import (LineSides, WallParams, WallTest, border_wall_cells, near_openings,
+                          side_counts, snap_borders, wall_lines)
 
 RES = 0.05
 
@@ -177,6 +179,28 @@ def test_separation_tells_a_door_from_a_cut_across_the_corridor():
     assert sides.separation(0, 1) == 0.0
 
 
+def test_snap_moves_a_border_off_the_line_onto_it():
+    obstacle, gap = two_rooms(2.5)
+    lines = wall_lines(obstacle, RES)
+    free = ~obstacle
+    # The left room's label reaches 0.6 m into the right room through the gap, as a
+    # mean-shift basin may: a border beside the wall line, not on it.
+    left = free & cells_of((0.0, 0.0, 20.0, 7.75), obstacle.shape)
+    labels = np.where(free, np.where(left, 0, 1), -1).astype(np.int32)
+    beyond = free & cells_of((gap[0], 7.3, gap[2], 7.75), obstacle.shape)
+    assert (labels[beyond] == 0).all()
+    moved = snap_borders(labels, lines, round(1.0 / RES))
+    assert moved > 0
+    assert (labels[beyond] == 1).all()
+    # Cells away from the gap keep their labels: the left room stays whole on its side.
+    assert (labels[free & cells_of((1.2, 1.2, 5.8, 6.8), obstacle.shape)] == 0).all()
+    assert (labels[free & cells_of((1.2, 7.8, 5.8, 12.8), obstacle.shape)] == 1).all()
+    # A border already on the line stays where it is.
+    again = labels.copy()
+    snap_borders(again, lines, round(1.0 / RES))
+    assert np.array_equal(again, labels)
+
+
 def test_border_wall_cells_counts_the_border_along_the_line():
     obstacle, gap = two_rooms(2.5)
     lines = wall_lines(obstacle, RES)
@@ -210,3 +234,53 @@ def test_same_lines_every_run():
 def test_bad_parameters_are_one_line_errors(changes):
     with pytest.raises(SegmapError):
         WallParams(**changes)
+
+
+def test_wall_test_refuses_a_fusion_across_a_wide_gap_in_a_wall():
+    # Two rooms behind a wall with a 2.5 m gap: their border scores as high as a cut across a
+    # corridor (the space does not widen behind so wide a gap), so fusion alone joins them;
+    # the wall line that goes on on both sides of the gap keeps them apart. Basins: 0, 1 the
+    # left room's halves (top, bottom), 2 the right room.
+    obstacle, gap = two_rooms(2.5)
+    lines = wall_lines(obstacle, RES)
+    free = ~obstacle
+    labels = np.where(free, 2, -1).astype(np.int32)
+    left = free & cells_of((0.0, 0.0, 20.0, 7.075), obstacle.shape)
+    labels[left] = 0
+    labels[left & cells_of((3.5, 0.0, 20.0, 20.0), obstacle.shape)] = 1
+    sides = LineSides(side_counts(labels, lines, round(1.0 / RES)), 3)
+    pairs = np.array([[0, 1], [0, 2], [1, 2]])
+    saddles = np.array([40.0, 25.0, 25.0])          # cells: wide borders everywhere
+    widths = np.array([[42.0, 42.0], [28.0, 28.0], [28.0, 28.0]])
+    plain = Partition(3)
+    fuse_by_saddle(plain, pairs, saddles, widths, 0.8)
+    assert len(set(plain.roots().tolist())) == 1
+    walled = Partition(3)
+    fuse_by_saddle(walled, pairs, saddles, widths, 0.8, WallTest(sides, below=0.95))
+    roots = walled.roots()
+    assert roots[0] == roots[1] != roots[2]
+
+
+def test_wall_test_leaves_high_scores_and_unseparated_pairs_to_the_inner_decision():
+    class Refuse:
+        def __init__(self):
+            self.asked, self.joined = [], []
+
+        def allows(self, a, b, score):
+            self.asked.append((a, b))
+            return False
+
+        def fused(self, keep, gone):
+            self.joined.append((keep, gone))
+
+    counts = np.array([[0, 0, 0, 50], [0, 1, 1, 50]])   # piece 0 separates basins 0 and 1
+    inner = Refuse()
+    test = WallTest(LineSides(counts, 3), min_separation=0.9, below=0.87, inner=inner)
+    assert not test.allows(0, 1, 0.85)
+    assert inner.asked == []
+    assert not test.allows(0, 2, 0.85)                  # no piece between them: the inner decides
+    assert inner.asked == [(0, 2)]
+    test.allows(0, 1, 0.9)                              # scores above below: the inner decides
+    assert inner.asked[-1] == (0, 1)
+    test.fused(0, 2)
+    assert inner.joined == [(0, 2)]

@@ -13,6 +13,9 @@ from its queue is recorded with
 * ``area_small``, ``area_large`` (m^2) and ``border`` (border cells, metres),
 * ``wall``: the share of the border's cells within ``line_distance`` of an
   opening of a wall line (:mod:`segmap.walls`),
+* ``sep_open``, ``sep_ext``: how cleanly a piece of a wall line puts the two
+  regions on its two sides (:meth:`segmap.walls.LineSides.separation`, within
+  1 m of the piece), over openings only and over openings and extensions,
 * ``baseline``: what today's decision says (fuse or not),
 * ``truth``: 1 if the two regions lie mostly in different ground-truth rooms
   (a true room boundary), 0 if in the same room.
@@ -23,9 +26,9 @@ under the baseline policy, which leaves today's result unchanged.
 
 It prints, per map and pooled, how well each feature separates true from
 false boundaries (AUC) among the candidates, and writes the table to
-out/border_features/features.csv. ``--policy`` runs end to end with a wall
-rule in the decision and scores it (see tools/wall_eval.py for the sweeps and
-the leave-one-map-out figures).
+out/border_features/features.csv for tools/border_model.py.
+:func:`run_map` is also what tools/wall_eval.py runs policies and border
+snapping through, end to end.
 """
 
 import argparse
@@ -47,7 +50,7 @@ from segmap.io import load_map  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
 from segmap.regions import label_adjacency  # noqa: E402
 from segmap.walls import (LineSides, WallParams, border_wall_cells, near_openings, side_counts,  # noqa: E402
-                          wall_lines)
+                          snap_borders, wall_lines)
 
 BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 OUT = ROOT / "out" / "border_features"
@@ -163,13 +166,22 @@ def baseline_policy(row):
     return bool(row["baseline"])
 
 
-def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None):
-    """Segment one map with ``policy`` deciding every fusion; returns (labels, recorded rows)."""
-    grid = load_map(image, resolution=0.05, free_above=250)
+def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None, snap=None,
+            snap_reach=1.5):
+    """Segment one map with ``policy`` deciding every fusion; returns (labels, recorded rows).
+
+    ``image`` is a benchmark image (read at 0.05 m, free above grey 250) or an
+    :class:`segmap.grid.OccupancyGrid` already loaded. With ``snap`` (a tuple
+    of piece kinds: 0 openings, 1 extensions) the basins' borders are first
+    moved onto those pieces (:func:`segmap.walls.snap_borders`, within
+    ``snap_reach`` metres), and the ``wall`` feature counts border cells near
+    any of them.
+    """
+    grid = image if hasattr(image, "cells") else load_map(image, resolution=0.05, free_above=250)
     obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, params.clutter_elongation)
     lines = wall_lines(obstacles, grid.resolution, wall_params)
-    on_line = near_openings(lines.openings, grid.resolution,
-                            (wall_params or WallParams()).line_distance)
+    pieces = lines.openings | (lines.extensions if snap and 1 in snap else False)
+    on_line = near_openings(pieces, grid.resolution, (wall_params or WallParams()).line_distance)
     rooms = None
     if truth_image is not None:
         rooms = ground_truth_rooms(read_ground_truth(truth_image)).astype(np.int64)
@@ -186,12 +198,19 @@ def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None
     def fuse(partition, pairs, saddles, side_peaks, ratio, convexity=None):
         return original(partition, pairs, saddles, side_peaks, min(ratio, floor), convexity)
 
-    saved = api.ConvexityTest, api.fuse_by_saddle
-    api.ConvexityTest, api.fuse_by_saddle = factory, fuse
+    adjacency = api.label_adjacency
+
+    def snapped_adjacency(basin_labels, distance):
+        if snap:
+            snap_borders(basin_labels, lines, round(snap_reach / grid.resolution), snap)
+        return adjacency(basin_labels, distance)
+
+    saved = api.ConvexityTest, api.fuse_by_saddle, api.label_adjacency
+    api.ConvexityTest, api.fuse_by_saddle, api.label_adjacency = factory, fuse, snapped_adjacency
     try:
         result = api.segment(grid, params)
     finally:
-        api.ConvexityTest, api.fuse_by_saddle = saved
+        api.ConvexityTest, api.fuse_by_saddle, api.label_adjacency = saved
     # The last grouping (after the stems) is the one the result comes from.
     run_map.last = (result, lines, on_line, rooms)
     return result.labels, (recorders[-1].rows if recorders else [])

@@ -31,13 +31,26 @@ KINDS = ("maps", "maps_furnished")
 
 
 def policy_of(name):
-    """``name`` -> policy(row) -> bool. Names: baseline, open:W:CAP, ext:W:CAP."""
+    """``name`` -> policy(row) -> bool.
+
+    Names: ``baseline``; ``open:W:CAP``, ``ext:W:CAP``, ``wall:W:CAP`` (refuse
+    while that feature >= W and score < CAP); any of them after ``snap0|`` or
+    ``snap01|`` (borders moved onto openings, or openings and extensions,
+    first: see :func:`snap_of`).
+    """
+    name = name.split("|")[-1]
     if name == "baseline":
         return lambda row: bool(row["baseline"])
     kind, w, cap = name.split(":")
-    feature = {"open": "sep_open", "ext": "sep_ext"}[kind]
+    feature = {"open": "sep_open", "ext": "sep_ext", "wall": "wall"}[kind]
     w, cap = float(w), float(cap)
     return lambda row: bool(row["baseline"]) and not (row[feature] >= w and row["score"] < cap)
+
+
+def snap_of(name):
+    """The piece kinds a policy name snaps borders onto, or None."""
+    prefix = name.split("|")[0] if "|" in name else ""
+    return {"snap0": (0,), "snap01": (0, 1)}.get(prefix)
 
 
 def score_one(job):
@@ -48,7 +61,8 @@ def score_one(job):
     name, kind, stem = job
     params = resolve_params(ROOT / "configs" / "default.yaml")
     truth = BENCHMARK / "ground_truth" / f"{stem}.png"
-    labels, _ = bf.run_map(BENCHMARK / kind / f"{stem}.png", params, policy_of(name))
+    labels, _ = bf.run_map(BENCHMARK / kind / f"{stem}.png", params, policy_of(name),
+                           snap=snap_of(name))
     result = evaluate_pair(labels, read_ground_truth(truth))
     return name, kind, stem, {key: result[key] for key in ("bormann_recall", "bormann_precision",
                                                            "maoris_mcc")}

@@ -50,20 +50,21 @@ def _state(obstacle, rho, t, d_r, d_c, band):
 
 
 @njit(cache=True)
-def _line_runs(faces, rho, t0, n_t, d_r, d_c, band, max_gap, min_length,
+def _line_runs(faces, rho, t0, lo, hi, d_r, d_c, band, max_gap, min_length,
                starts, stops, hits, exact, offset, write):
-    # Runs of face hits along one line whose holes are at most max_gap steps
-    # and whose length is at least min_length steps; returns their count.
+    # Runs of face hits along one line, between steps t0 + lo and t0 + hi - 1,
+    # whose holes are at most max_gap steps and whose length is at least
+    # min_length steps; returns their count.
     count = 0
     start = -1
     last = -1
     seen = 0
     centred = 0
-    for k in range(n_t + 1):
-        hit = k < n_t and _hit(faces, rho, t0 + k, d_r, d_c, band)
-        if not hit and k < n_t:
+    for k in range(lo, hi + 1):
+        hit = k < hi and _hit(faces, rho, t0 + k, d_r, d_c, band)
+        if not hit and k < hi:
             continue
-        if start >= 0 and (k == n_t or k - last - 1 > max_gap):
+        if start >= 0 and (k == hi or k - last - 1 > max_gap):
             if last - start + 1 >= min_length:
                 if write:
                     starts[offset + count] = t0 + start
@@ -72,7 +73,7 @@ def _line_runs(faces, rho, t0, n_t, d_r, d_c, band, max_gap, min_length,
                     exact[offset + count] = centred
                 count += 1
             start = -1
-        if k == n_t:
+        if k == hi:
             break
         if start < 0:
             start = k
@@ -86,7 +87,7 @@ def _line_runs(faces, rho, t0, n_t, d_r, d_c, band, max_gap, min_length,
 
 
 @njit(cache=True, parallel=True)
-def face_runs(faces, d_r, d_c, rho0, n_rho, t0, n_t, band, max_gap, min_length):
+def face_runs(faces, d_r, d_c, rho0, n_rho, t0, lo, hi, band, max_gap, min_length):
     """Runs of wall-face cells along every line of one direction.
 
     Parameters
@@ -97,8 +98,12 @@ def face_runs(faces, d_r, d_c, rho0, n_rho, t0, n_t, band, max_gap, min_length):
         The direction, a unit vector in (row, col).
     rho0, n_rho : int
         First line and number of lines covering the map.
-    t0, n_t : int
-        First step and number of steps covering the map.
+    t0 : int
+        First step covering the map.
+    lo, hi : ndarray of int64, shape (n_rho,)
+        Steps ``t0 + lo[i]`` to ``t0 + hi[i] - 1`` of line ``rho0 + i`` are
+        looked at (where its thick line may meet a face cell; none if
+        ``lo[i] >= hi[i]``), so lines far from every wall cost nothing.
     band : int
         Cells each line looks to either side of itself.
     max_gap : int
@@ -116,8 +121,9 @@ def face_runs(faces, d_r, d_c, rho0, n_rho, t0, n_t, band, max_gap, min_length):
     counts = np.zeros(n_rho, dtype=np.int64)
     empty = np.zeros(0, dtype=np.int64)
     for i in prange(n_rho):
-        counts[i] = _line_runs(faces, rho0 + i, t0, n_t, d_r, d_c, band, max_gap, min_length,
-                               empty, empty, empty, empty, 0, False)
+        if lo[i] < hi[i]:
+            counts[i] = _line_runs(faces, rho0 + i, t0, lo[i], hi[i], d_r, d_c, band, max_gap,
+                                   min_length, empty, empty, empty, empty, 0, False)
     offsets = np.zeros(n_rho + 1, dtype=np.int64)
     for i in range(n_rho):
         offsets[i + 1] = offsets[i] + counts[i]
@@ -128,8 +134,9 @@ def face_runs(faces, d_r, d_c, rho0, n_rho, t0, n_t, band, max_gap, min_length):
     hits = np.empty(total, dtype=np.int64)
     exact = np.empty(total, dtype=np.int64)
     for i in prange(n_rho):
-        _line_runs(faces, rho0 + i, t0, n_t, d_r, d_c, band, max_gap, min_length,
-                   starts, stops, hits, exact, offsets[i], True)
+        if lo[i] < hi[i]:
+            _line_runs(faces, rho0 + i, t0, lo[i], hi[i], d_r, d_c, band, max_gap, min_length,
+                       starts, stops, hits, exact, offsets[i], True)
         for k in range(offsets[i], offsets[i + 1]):
             lines[k] = rho0 + i
     return lines, starts, stops, hits, exact
@@ -374,3 +381,40 @@ def piece_sides(labels, pieces, d_r, d_c, reach):
                         out[n, 2] = 0 if sign < 0 else 1
                         n += 1
     return out[:n]
+
+
+@njit(cache=True)
+def snap_to_pieces(labels, pieces, d_r, d_c, reach, before, after):
+    """Move the border between two labels onto a wall-line piece (in place).
+
+    In the window of each piece (its steps, ``reach`` lines to either side),
+    cells of label ``after[p]`` before the line take label ``before[p]``
+    and cells of ``before[p]`` beyond it take ``after[p]``; the line's own
+    cells keep theirs. Pieces with ``before[p] < 0`` are skipped.
+
+    Returns
+    -------
+    int
+        Number of cells relabelled.
+    """
+    height, width = labels.shape
+    moved = 0
+    for p in range(pieces.shape[0]):
+        a = before[p]
+        b = after[p]
+        if a < 0 or b < 0:
+            continue
+        for t in range(pieces[p, 1], pieces[p, 2] + 1):
+            for j in range(1, reach + 1):
+                for sign in (-1, 1):
+                    cell = _cell(pieces[p, 0] + sign * j, t, d_r, d_c, height, width)
+                    if cell < 0:
+                        continue
+                    value = labels.flat[cell]
+                    if sign < 0 and value == b:
+                        labels.flat[cell] = a
+                        moved += 1
+                    elif sign > 0 and value == a:
+                        labels.flat[cell] = b
+                        moved += 1
+    return moved
