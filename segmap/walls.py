@@ -538,7 +538,12 @@ class LineSides:
     def fused(self, keep, gone):
         """Record that region ``gone`` joined ``keep``."""
         joined = self._sides.pop(gone, {})
-        kept = self._sides.setdefault(keep, {})
+        kept = self._sides.pop(keep, {})
+        # The smaller table into the larger, so that a chain of fusions costs
+        # no more than the pieces' count times its depth.
+        if len(joined) > len(kept):
+            kept, joined = joined, kept
+        self._sides[keep] = kept
         for piece, (s0, s1) in joined.items():
             entry = kept.setdefault(piece, [0, 0])
             entry[0] += s0
