@@ -8,29 +8,6 @@ from numba import njit, prange
 _INF = 1e20
 
 
-@njit(cache=True)
-def _lower_envelope(f, n, out, v, z):
-    # Squared distance along one line (Felzenszwalb & Huttenlocher, 2012).
-    k = 0
-    v[0] = 0
-    z[0] = -_INF
-    z[1] = _INF
-    for q in range(1, n):
-        s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
-        while s <= z[k]:
-            k -= 1
-            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
-        k += 1
-        v[k] = q
-        z[k] = s
-        z[k + 1] = _INF
-    k = 0
-    for q in range(n):
-        while z[k + 1] < q:
-            k += 1
-        out[q] = (q - v[k]) * (q - v[k]) + f[v[k]]
-
-
 @njit(cache=True, parallel=True)
 def distance_to_false(mask):
     """Exact Euclidean distance (cells) from every True cell to the nearest False one.
@@ -83,7 +60,7 @@ def distance_to_false(mask):
         for c in range(width):
             g = np.float64(column[r, c])
             f[c + 1] = g * g
-        _lower_envelope(f, w2, out, v, z)
+        _envelope_over(f, np.arange(w2), w2, 0, w2 - 1, out, v, z)
         for c in range(width):
             dist[r, c] = np.sqrt(out[c + 1])
     return dist
