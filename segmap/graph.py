@@ -7,20 +7,21 @@ style. Two graphs are involved:
   basin, one edge per pair of basins whose map cells are 8-neighbours. Paths
   are planned on it, because every cell converges to its own basin's mode;
 * the *region graph* (:func:`topological_graph`): its quotient by the regions,
-  which is what a user sees and what ``graph.graphml`` holds.
+  which is what a user sees and what ``graph.graphml`` holds (written by
+  networkx).
 
 ``regions.geojson`` gives each region's outline in world metres.
 
-networkx is imported only by :func:`topological_graph`: ``graph.graphml`` is
-written from :func:`region_graph_parts` without it, since importing networkx
-costs about 65 ms of every ``segmap segment`` run.
+Modules below this one: :mod:`segmap.paths` (the planner, which supplies the
+region crossings and edge paths) and :mod:`segmap.borders`.
 """
 
 import io
 import json
-from xml.etree.ElementTree import Element, ElementTree
 
 import numpy as np
+
+from .paths import DECIMALS, Planner
 
 #: Node attributes of the region graph, with their GraphML types.
 NODE_ATTRIBUTES = (("id", int), ("x", float), ("y", float), ("area_m2", float),
@@ -28,90 +29,6 @@ NODE_ATTRIBUTES = (("id", int), ("x", float), ("y", float), ("area_m2", float),
 #: Edge attributes of the region graph.
 EDGE_ATTRIBUTES = (("border_cells", int), ("passage_x", float), ("passage_y", float),
                    ("passage_width_m", float), ("length_m", float))
-#: Decimals kept on the graph's metric attributes (micrometres).
-DECIMALS = 6
-
-
-# -- borders ------------------------------------------------------------------
-def border_pairs(labels, distance):
-    """The best crossing and the border size of every pair of touching labels.
-
-    Two cells touch when they are 8-neighbours. The best crossing of a pair
-    is the touching cell pair of highest clearance (the lower ``distance`` of
-    its two cells); ties go to a side-by-side pair over a diagonal one, then
-    to the lowest cell index, so the choice is deterministic.
-
-    Parameters
-    ----------
-    labels : ndarray of int, shape (H, W)
-        Labels ``>= 0``; cells below 0 belong to no label.
-    distance : ndarray of float, shape (H, W)
-        Clearance of each cell.
-
-    Returns
-    -------
-    dict of ndarray
-        One entry per touching pair, sorted by ``(a, b)``: ``a < b`` (labels),
-        ``cell_a``, ``cell_b`` (flat indices of the best crossing, ``cell_a``
-        labelled ``a``), ``clearance`` (of the crossing) and ``border_cells``
-        (cells of either label with an 8-neighbour of the other).
-    """
-    # Neighbours are found on the flat image, at a fixed offset each, rather
-    # than on 2-D slices: comparing contiguous 1-D views and taking indices
-    # with flatnonzero is about twice as fast, and border_pairs runs twice on
-    # every `segmap segment` run. The parts come in the same order as cells
-    # and directions would on slices.
-    height, width = labels.shape
-    size = labels.size
-    flat = np.ascontiguousarray(labels).ravel()
-    valid = flat >= 0
-    edge = np.ones(labels.shape, dtype=bool)
-    edge[:, -1] = False
-    valid_not_last = valid & edge.ravel()          # may step to col + 1
-    edge[:, -1] = True
-    edge[:, 0] = False
-    valid_not_first = valid & edge.ravel()         # may step to col - 1
-    parts = []
-    for offset, diagonal, first_ok in ((1, False, valid_not_last), (width, False, valid),
-                                       (width + 1, True, valid_not_last),
-                                       (width - 1, True, valid_not_first)):
-        if offset <= 0 or offset >= size:
-            continue
-        touching = (flat[:-offset] != flat[offset:]) & first_ok[:-offset] & valid[offset:]
-        ia = np.flatnonzero(touching)
-        ib = ia + offset
-        la, lb = flat[ia].astype(np.int64), flat[ib].astype(np.int64)
-        swap = la > lb
-        parts.append((np.where(swap, lb, la), np.where(swap, la, lb),
-                      np.where(swap, ib, ia), np.where(swap, ia, ib),
-                      np.full(la.shape, diagonal)))
-    empty = {"a": np.zeros(0, np.int64), "b": np.zeros(0, np.int64),
-             "cell_a": np.zeros(0, np.int64), "cell_b": np.zeros(0, np.int64),
-             "clearance": np.zeros(0), "border_cells": np.zeros(0, np.int64)}
-    if not parts:
-        return empty
-    a, b, cell_a, cell_b, diagonal = (np.concatenate(column) for column in zip(*parts))
-    if a.size == 0:
-        return empty
-    flat_distance = np.asarray(distance).ravel()
-    clearance = np.minimum(flat_distance[cell_a], flat_distance[cell_b])
-    base = int(max(a.max(), b.max())) + 1
-    key = a * base + b
-    order = np.lexsort((cell_b, cell_a, diagonal, -clearance, key))
-    key_sorted = key[order]
-    first_of_key = np.flatnonzero(np.r_[True, key_sorted[1:] != key_sorted[:-1]])
-    best = order[first_of_key]
-    # Border cells: distinct (pair, cell) over both sides of every touching
-    # pair, counted per pair from one sort (np.unique hashes, which is slower here).
-    distinct = np.sort(np.concatenate([key, key]) * size + np.concatenate([cell_a, cell_b]))
-    distinct = distinct[np.r_[True, distinct[1:] != distinct[:-1]]]
-    pair_of = distinct // size
-    starts = np.flatnonzero(np.r_[True, pair_of[1:] != pair_of[:-1]])
-    pair_keys = pair_of[starts]
-    border = np.diff(np.r_[starts, pair_of.size])
-    assert np.array_equal(pair_keys, key[best])
-    return {"a": a[best], "b": b[best], "cell_a": cell_a[best], "cell_b": cell_b[best],
-            "clearance": clearance[best], "border_cells": border.astype(np.int64)}
 
 
 # -- the region graph ---------------------------------------------------------
@@ -147,10 +64,8 @@ def graph_from_parts(attributes, nodes, edges):
     import networkx as nx
 
     graph = nx.Graph(**attributes)
-    for node, data in nodes:
-        graph.add_node(node, **data)
-    for a, b, data in edges:
-        graph.add_edge(a, b, **data)
+    graph.add_nodes_from(nodes)
+    graph.add_edges_from(edges)
     return graph
 
 
@@ -172,9 +87,7 @@ def region_graph_parts(segmentation, planner=None):
     edges : list of (int, int, dict)
         ``(a, b, edge attributes)`` with ``a < b``, sorted.
     """
-    if planner is None:
-        from .paths import Planner
-        planner = Planner.from_segmentation(segmentation)
+    planner = planner or Planner.from_segmentation(segmentation)
     grid = segmentation.grid
     nodes = [(region.id, node_attributes(region)) for region in segmentation.regions]
     edges = []
@@ -206,8 +119,11 @@ def edge_attributes(crossing, path, grid):
 
 
 def graphml_bytes(graph):
-    """GraphML of a region graph, with every attribute's type declared.
+    """``graph.graphml``: GraphML of a region graph, with every attribute's type declared.
 
+    Written by networkx's GraphML writer on Python's own XML library
+    (``networkx.write_graphml`` picks lxml when it is installed, which
+    indents differently), so the bytes do not depend on lxml being there.
     ``networkx.read_graphml(path, node_type=int)`` gives back an equal graph
     (without ``node_type`` the node keys come back as strings, the
     attributes unchanged).
@@ -220,107 +136,17 @@ def graphml_bytes(graph):
     Returns
     -------
     bytes
-        The same bytes as :func:`region_graphml_bytes` of its parts.
     """
-    return _graphml(graph.graph, graph.nodes(data=True), graph.edges(data=True))
+    from networkx.readwrite.graphml import write_graphml_xml
 
-
-def region_graphml_bytes(attributes, nodes, edges):
-    """``graph.graphml`` from the parts :func:`region_graph_parts` returns.
-
-    The document is the one ``networkx.write_graphml(graph, encoding="utf-8",
-    prettyprint=True, named_key_ids=True)`` writes with Python's own XML
-    writer (networkx uses lxml instead when it is installed, which indents
-    differently), so the bytes depend on neither networkx nor lxml.
-
-    Parameters
-    ----------
-    attributes : dict
-    nodes : list of (int, dict)
-    edges : list of (int, int, dict)
-
-    Returns
-    -------
-    bytes
-    """
-    return _graphml(attributes, nodes, _in_graph_order(nodes, edges))
-
-
-#: GraphML type of each Python type, as networkx declares them.
-_GRAPHML_TYPES = {str: "string", int: "long", float: "double", bool: "boolean"}
-_GRAPHML_ROOT = {
-    "xmlns": "http://graphml.graphdrawing.org/xmlns",
-    "xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
-    "xsi:schemaLocation": "http://graphml.graphdrawing.org/xmlns "
-                          "http://graphml.graphdrawing.org/xmlns/1.0/graphml.xsd",
-}
-
-
-def _in_graph_order(nodes, edges):
-    # The order in which a networkx graph that got these nodes and then these
-    # edges lists its edges: by the first end's node order, each end's
-    # neighbours in the order their edges came.
-    adjacency = {node: {} for node, _ in nodes}
-    for a, b, data in edges:
-        adjacency.setdefault(a, {})[b] = data
-        adjacency.setdefault(b, {})[a] = data
-    ordered, done = [], set()
-    for node, neighbours in adjacency.items():
-        ordered.extend((node, other, data) for other, data in neighbours.items() if other not in done)
-        done.add(node)
-    return ordered
-
-
-def _graphml(attributes, nodes, edges):
-    # Builds the tree in the order networkx's GraphMLWriter does: every
-    # attribute value is first made a plain int or float (GraphML declares one
-    # type per attribute), a key is inserted at the top when first used, and
-    # the data elements come after the nodes and edges are placed.
-    root = Element("graphml", _GRAPHML_ROOT)
-    graph = Element("graph", edgedefault="undirected")
-    pending = [(graph, "graph", dict(attributes))]
-    for node, data in nodes:
-        element = Element("node", id=str(node))
-        graph.append(element)
-        pending.append((element, "node", {name: kind(data[name]) for name, kind in NODE_ATTRIBUTES}))
-    for a, b, data in edges:
-        element = Element("edge", source=str(a), target=str(b))
-        graph.append(element)
-        pending.append((element, "edge", {name: kind(data[name]) for name, kind in EDGE_ATTRIBUTES}))
-    keys = set()
-    for element, scope, data in pending:
-        for name, value in data.items():
-            if type(value) not in _GRAPHML_TYPES:
-                raise TypeError(f"GraphML does not support type {type(value)} as data values.")
-            kind = _GRAPHML_TYPES[type(value)]
-            if (name, kind, scope) not in keys:
-                keys.add((name, kind, scope))
-                root.insert(0, Element("key", {"id": name, "for": scope, "attr.name": name,
-                                               "attr.type": kind}))
-            item = Element("data", key=name)
-            item.text = str(value)
-            element.append(item)
-    root.append(graph)
-    _indent(root)
     buffer = io.BytesIO()
-    ElementTree(root).write(buffer, encoding="utf-8", xml_declaration=True)
+    write_graphml_xml(graph, buffer, encoding="utf-8", prettyprint=True, named_key_ids=True)
     return buffer.getvalue()
 
 
-def _indent(element, level=0):
-    # networkx's pretty-printer: two spaces a level, in place.
-    pad = "\n" + level * "  "
-    if len(element):
-        if not element.text or not element.text.strip():
-            element.text = pad + "  "
-        if not element.tail or not element.tail.strip():
-            element.tail = pad
-        for child in element:
-            _indent(child, level + 1)
-        if not child.tail or not child.tail.strip():
-            child.tail = pad
-    elif level and (not element.tail or not element.tail.strip()):
-        element.tail = pad
+def region_graphml_bytes(attributes, nodes, edges):
+    """:func:`graphml_bytes` of the graph of :func:`region_graph_parts`' parts."""
+    return graphml_bytes(graph_from_parts(attributes, nodes, edges))
 
 
 # -- regions.geojson ------------------------------------------------------------

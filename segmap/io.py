@@ -236,6 +236,21 @@ def load_map(path, *, resolution=None, free_above=None, comparison="ros1", crop=
     return grid.crop(int(crop_margin)) if crop else grid
 
 
+def image_origin(grid):
+    """The world origin ``(x, y, yaw)`` of the image a grid was loaded from.
+
+    A grid loaded with ``crop=True`` covers a window of its image and has the
+    origin of that window; the outputs cover the whole image, so they carry the
+    image's own origin, which this gives back from the window.
+    """
+    if grid.window is None:
+        return grid.origin
+    row0, col0, full_height, _ = grid.window
+    rows_below = full_height - (row0 + grid.shape[0])
+    x, y = grid._to_world(-col0 * grid.resolution, -rows_below * grid.resolution)
+    return (float(x), float(y), float(grid.origin[2]))
+
+
 def _check_options(resolution, free_above, comparison, crop_margin, max_cells):
     if resolution is not None and not (_is_real(resolution) and math.isfinite(resolution)
                                        and resolution > 0):

@@ -30,9 +30,7 @@ the stretch it replaces. Neither changes the regions a route visits.
 """
 
 import hashlib
-import heapq
 import io
-import itertools
 import json
 import zipfile
 from dataclasses import dataclass
@@ -40,16 +38,19 @@ from pathlib import Path
 
 import numpy as np
 
+from .borders import border_pairs
 from .errors import SegmapError
-from .graph import DECIMALS, border_pairs
+from .io import image_origin
 from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
-                            follow_parents, point_clearances, polyline_clearances,
-                            pull_keeping_clearance, widest_cell_path)
-from .writers import image_origin
+                            follow_parents, point_clearances, point_components,
+                            polyline_clearances, pull_keeping_clearance, shared_tail,
+                            widest_cell_path)
 
 COSTS = ("length", "clearance")
+#: Decimals kept on every metric value of the graph and path files (micrometres).
+DECIMALS = 6
 ROUTING_FILE = "routing.npz"
-ROUTING_FORMAT = 1
+ROUTING_FORMAT = 2
 #: Cells around a segment that a repair searches first, before the whole map.
 REPAIR_MARGIN = 24
 #: A segment whose least clearance is below this fraction of its two ends'
@@ -105,14 +106,18 @@ class _Ascent:
     head_rows: np.ndarray
     head_cols: np.ndarray
     chain: np.ndarray
+    # What the planner keeps it under (the map cell, or -1 - basin for a
+    # mode); None when it is not kept.
+    key: object = None
 
 
 class Planner:
     """Routes and edge paths over one segmentation.
 
     Build it with :meth:`from_segmentation` or :meth:`from_folder`; the
-    per-cell fields (descent, chain lengths) are computed once, so a query
-    only follows chains and checks the few segments of its own path.
+    per-cell fields (descent, chain lengths, free-space components) are
+    computed once, so a query only follows chains and checks the few
+    segments of its own path.
 
     Parameters
     ----------
@@ -131,19 +136,24 @@ class Planner:
     working_shape : tuple of int
     next_cell, steps, basin_of_cell, basin_mode : ndarray
         The mean-shift's successors, steps to the mode, basin per working
-        cell and mode per basin (see :class:`segmap.meanshift.MeanShift`).
+        cell and mode per basin (see :class:`segmap.meanshift.MeanShift`);
+        any integer type.
 
     Attributes
     ----------
-    basin_region : dict
-        The basin graph's nodes, in increasing basin order: live basin ->
-        its region id.
-    basin_adjacency : dict
-        The basin graph's edges: ``basin_adjacency[a][b]`` (and ``[b][a]``,
-        the same dict) holds ``index`` (into ``basin_borders``), ``length``
-        (metres of the edge path) and ``clearance`` (its length over its
-        least clearance, the route cost of that name). Neighbours are in the
-        order their edges were added, which decides ties between walks.
+    basin_graph : networkx.Graph
+        The basin graph: one node per live basin, in increasing basin order,
+        one edge per pair of basins whose free cells are 8-neighbours and
+        whose edge path exists. An edge holds ``index`` (into
+        ``basin_borders``), ``length`` (metres of the edge path) and
+        ``clearance`` (its length over its least clearance, the route cost of
+        that name). Edges are added in the order of ``basin_borders``, which
+        decides ties between walks.
+    component : ndarray of int32, shape grid.shape
+        The 8-connected component of free space of each passable cell (1, 2,
+        ...), 0 elsewhere. A path lies in one component: points of a chain
+        that fall into another one (a pocket of free space inside clutter,
+        which the mean-shift looks through) are left out of it.
     """
 
     def __init__(self, grid, passable, distance_m, basin_labels, region_of_basin, representative,
@@ -157,6 +167,7 @@ class Planner:
         self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
         self.factor = int(factor)
         self.working_shape = tuple(int(v) for v in working_shape)
+        # The kernels take any integer type; one type keeps them to one compilation.
         self.next_cell = np.ascontiguousarray(next_cell, dtype=np.int64)
         self.steps = np.ascontiguousarray(steps, dtype=np.int64)
         self.basin_of_cell = np.asarray(basin_of_cell, dtype=np.int32)
@@ -208,16 +219,22 @@ class Planner:
                    arrays["steps"], arrays["basin_of_cell"], arrays["basin_mode"])
 
     def _prepare(self):
-        height, width = self.grid.shape
         self.alive = self.region_of_basin > 0
         basin = self.basin_labels
         # One spare entry, so a map without basins indexes it safely.
         alive = np.append(self.alive, False)
         live_labels = np.where((basin >= 0) & alive[np.maximum(basin, 0)], basin, -1)
         self.live_labels = np.ascontiguousarray(live_labels, dtype=np.int32)
+        self.component = free_components(self.passable)
         self.working_of_map = self._working_index_of_map_cells()
-        working_basin = self.basin_of_cell[self.working_of_map].reshape(self.grid.shape)
-        seed = (self.passable & (working_basin >= 0)
+        # The descent starts from the map cells of working cells that have a
+        # convergence chain in a live basin: a working cell can carry a basin
+        # without a chain (cells the segmentation gave a basin afterwards),
+        # and its map cells then descend to a neighbour that has one.
+        working = self.working_of_map
+        working_basin = self.basin_of_cell[working].reshape(self.grid.shape)
+        chained = (self.steps[working] >= 0).reshape(self.grid.shape)
+        seed = (self.passable & chained & (working_basin >= 0)
                 & alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
@@ -226,9 +243,13 @@ class Planner:
         self.chain_length, self.chain_lowest = chain_measures(
             self.next_cell, self.steps, self.pose_rows, self.pose_cols,
             self.passable, self.distance_m, self.working_shape[1], float(self.factor))
-        self.basin_region, self.basin_adjacency = self._basin_graph()
+        self.basin_graph = self._basin_graph()
         self._crossings = None
         self._edge_paths = {}
+        self._ascents = {}
+        self._visits = {}
+        self._trees = {}
+        self._inside = None
 
     def _working_index_of_map_cells(self):
         height, width = self.grid.shape
@@ -273,31 +294,36 @@ class Planner:
         best = flat.reshape(len(working_cells), -1)[np.arange(len(working_cells)), pick]
         return np.where(score.max(axis=1) > 0, best, -1)
 
-    # -- ascent measures ---------------------------------------------------------
+    # -- the basin graph ---------------------------------------------------------
     def _ascent_measures(self, cells):
         # Length (map cells) and least clearance of the ascents of map cells,
         # without building them: the descent plus the root seed's chain.
         roots = self.descent_root[cells]
+        reached = roots >= 0
+        roots = np.where(reached, roots, 0)
         width = self.grid.shape[1]
         working = self.working_of_map[roots]
         root_r, root_c = np.divmod(roots, width)
         hop = np.hypot(self.pose_rows[working] - root_r, self.pose_cols[working] - root_c)
-        length = self.descent_length[cells] + hop + self.chain_length[working]
+        hop = np.where(np.isnan(hop), 0.0, hop)
+        length = np.where(reached, self.descent_length[cells] + hop + self.chain_length[working],
+                          np.inf)
         lowest = np.minimum(self.descent_lowest[cells], self.chain_lowest[working])
         return length, lowest
 
     def _basin_graph(self):
-        # Plain dicts rather than a networkx graph: a planner is built on
-        # every `segmap segment` run, and importing networkx costs ~65 ms of it.
+        import networkx as nx
+
         resolution = self.grid.resolution
-        region = {basin: int(self.region_of_basin[basin])
-                  for basin in np.flatnonzero(self.alive).tolist()}
-        adjacency = {basin: {} for basin in region}
+        graph = nx.Graph()
+        graph.add_nodes_from(np.flatnonzero(self.alive).tolist())
         # Only free cells can be crossed: clutter labelled with a region is not.
         borders = border_pairs(np.where(self.passable, self.live_labels, -1), self.distance_m)
+        self.basin_borders = borders
+        self.border_length = np.full(borders["a"].shape, np.inf)
+        self._edges = []
         if borders["a"].size == 0:
-            self.basin_borders = borders
-            return region, adjacency
+            return graph
         len_a, low_a = self._ascent_measures(borders["cell_a"])
         len_b, low_b = self._ascent_measures(borders["cell_b"])
         width = self.grid.shape[1]
@@ -305,46 +331,72 @@ class Planner:
         rb, cb = np.divmod(borders["cell_b"], width)
         length_m = (len_a + np.hypot(ra - rb, ca - cb) + len_b) * resolution
         lowest = np.minimum(np.minimum(low_a, low_b), borders["clearance"])
-        usable = np.isfinite(length_m)
         cost = length_m / np.maximum(lowest, resolution)
-        for k in np.flatnonzero(usable).tolist():
-            a, b = int(borders["a"][k]), int(borders["b"][k])
-            adjacency[a][b] = adjacency[b][a] = {"index": k, "length": float(length_m[k]),
-                                                 "clearance": float(cost[k])}
-        self.basin_borders = borders
-        return region, adjacency
+        usable = np.flatnonzero(np.isfinite(length_m))
+        self.border_length = length_m
+        self._edges = [(a, b, {"index": k, "length": length, "clearance": clearance})
+                       for a, b, k, length, clearance in zip(
+                           borders["a"][usable].tolist(), borders["b"][usable].tolist(),
+                           usable.tolist(), length_m[usable].tolist(), cost[usable].tolist())]
+        graph.add_edges_from(self._edges)
+        return graph
 
     # -- building paths ----------------------------------------------------------
-    def _ascent(self, cell):
-        """The ascent of labelled map cell ``cell`` (flat index)."""
+    def _ascent(self, cell, keep=True):
+        """The ascent of labelled map cell ``cell`` (flat index).
+
+        Ascents of border crossings recur in many paths and are kept (``keep``);
+        those of a route's own start and goal are not, so a planner answering
+        many queries does not grow.
+        """
+        ascent = self._ascents.get(cell)
+        if ascent is not None:
+            return ascent
         width = self.grid.shape[1]
         cells = follow_parents(self.descent_parent, cell)
         rows, cols = np.divmod(cells, width)
         chain = chain_of(self.next_cell, self.steps, self.working_of_map[cells[-1]])
+        # The descent, pulled taut up to the first pose of the chain (or, when
+        # that working cell has no pose, up to its last cell).
         head_r = np.append(rows.astype(np.float64), self.pose_rows[chain[0]])
         head_c = np.append(cols.astype(np.float64), self.pose_cols[chain[0]])
-        if head_r.shape[0] > 2:
-            keep = pull_keeping_clearance(self.passable, self.distance_m, head_r, head_c)
-            head_r, head_c = head_r[keep], head_c[keep]
-        return _Ascent(head_r[:-1], head_c[:-1], chain)
+        posed = head_r.shape[0] if not np.isnan(head_r[-1]) else head_r.shape[0] - 1
+        if posed > 2:
+            keep_points = pull_keeping_clearance(self.passable, self.distance_m,
+                                                 head_r[:posed], head_c[:posed])
+            keep_points = np.append(keep_points, np.arange(posed, head_r.shape[0]))
+            head_r, head_c = head_r[keep_points], head_c[keep_points]
+        ascent = _Ascent(head_r[:-1], head_c[:-1], chain, cell if keep else None)
+        if keep:
+            self._ascents[cell] = ascent
+        return ascent
 
     def _mode_ascent(self, basin):
         chain = np.array([self.basin_mode[basin]], dtype=np.int64)
-        return _Ascent(np.zeros(0), np.zeros(0), chain)
+        return _Ascent(np.zeros(0), np.zeros(0), chain, -1 - int(basin))
 
     def _visit(self, entry, leave, through_modes):
-        # Up ``entry`` to where it meets ``leave``, then down ``leave``.
+        # Up ``entry`` to where it meets ``leave``, then down ``leave``. The
+        # visits between kept ascents are kept too: the edge paths of a region
+        # share the walk from its centre.
+        key = None if entry.key is None or leave.key is None else \
+            (entry.key, leave.key, through_modes)
+        found = self._visits.get(key)
+        if found is not None:
+            return found
         meet_in, meet_out = entry.chain.shape[0] - 1, leave.chain.shape[0] - 1
         if not through_modes:
-            shared = np.isin(entry.chain, leave.chain)
-            meet_in = int(np.argmax(shared))
-            meet_out = int(np.flatnonzero(leave.chain == entry.chain[meet_in])[0])
+            shared = shared_tail(entry.chain, leave.chain)
+            if shared:
+                meet_in, meet_out = entry.chain.shape[0] - shared, leave.chain.shape[0] - shared
         up = entry.chain[:meet_in + 1]
         down = leave.chain[:meet_out][::-1]
         rows = np.concatenate([entry.head_rows, self.pose_rows[up], self.pose_rows[down],
                                leave.head_rows[::-1]])
         cols = np.concatenate([entry.head_cols, self.pose_cols[up], self.pose_cols[down],
                                leave.head_cols[::-1]])
+        if key is not None:
+            self._visits[key] = rows, cols
         return rows, cols
 
     def _raw_path(self, basins, entry, leave, through_modes):
@@ -363,14 +415,19 @@ class Planner:
 
     def _crossing_cell(self, basin, other):
         # (cell in ``basin``, cell in ``other``) of the best border crossing.
-        k = self.basin_adjacency[basin][other]["index"]
+        k = self.basin_graph[basin][other]["index"]
         a, ca, cb = self.basin_borders["a"][k], self.basin_borders["cell_a"][k], \
             self.basin_borders["cell_b"][k]
         return (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
 
-    def _finish(self, rows, cols, basins, taut=False):
-        has_pose = ~np.isnan(rows)
-        rows, cols = self.clean(rows[has_pose], cols[has_pose])
+    def _finish(self, rows, cols, basins, component, taut=False, regions=None):
+        # Only the points in the path's component of free space are kept:
+        # NaN poses (no free cell in the block) and poses in a pocket of free
+        # space that clutter encloses cannot be reached from the rest.
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        cols = np.ascontiguousarray(cols, dtype=np.float64)
+        keep = point_components(self.component, rows, cols) == component
+        rows, cols = self.clean(rows[keep], cols[keep])
         if taut and rows.shape[0] > 2:
             keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
             rows, cols = rows[keep], cols[keep]
@@ -379,7 +436,9 @@ class Planner:
             clearance = point_clearances(self.passable, self.distance_m, rows, cols)
         length = float(np.hypot(np.diff(rows), np.diff(cols)).sum()) * self.grid.resolution
         x, y = self.grid.cell_to_world(rows, cols)
-        regions = _without_repeats([int(self.region_of_basin[b]) for b in basins])
+        if regions is None:
+            regions = _without_repeats(self.region_of_basin[np.asarray(basins, dtype=np.int64)]
+                                       .tolist())
         return Route(poses=np.stack([x, y], axis=1), rows=rows, cols=cols, length_m=length,
                      min_clearance_m=float(clearance.min()) if clearance.size else 0.0,
                      regions=regions, basins=[int(b) for b in basins])
@@ -398,7 +457,8 @@ class Planner:
         Parameters
         ----------
         rows, cols : ndarray of float64
-            A polyline in fractional map cells whose points are all free.
+            A polyline in fractional map cells whose points are all free and
+            in one component of free space.
 
         Returns
         -------
@@ -440,27 +500,40 @@ class Planner:
     def _free_detour(self, r0, c0, r1, c1):
         # The widest free path between two free points, via the centres of
         # cells that hold them, pulled taut without lowering its clearance.
-        sources = self._cells_holding(r0, c0)
-        targets = self._cells_holding(r1, c1)
-        if sources.size == 0 or targets.size == 0:
-            raise SegmapError(f"internal: a path point ({r0}, {c0}) or ({r1}, {c1}) is not free")
-        height, width = self.grid.shape
-        span = int(max(abs(r1 - r0), abs(c1 - c0)))
-        margin = max(REPAIR_MARGIN, span)
-        windows = [np.array([min(r0, r1) - margin, min(c0, c1) - margin,
-                             max(r0, r1) + margin + 2, max(c0, c1) + margin + 2], dtype=np.int64),
-                   np.array([0, 0, height, width], dtype=np.int64)]
-        for window in windows:
-            cells = widest_cell_path(self.passable, self.distance_m, sources, targets, window)
-            if cells.size:
-                break
-        else:
-            raise SegmapError(f"internal: no free path between ({r0}, {c0}) and ({r1}, {c1})")
-        cell_r, cell_c = np.divmod(cells, width)
+        return self._pulled(r0, c0, r1, c1, self._widest_cells(r0, c0, r1, c1))
+
+    def _pulled(self, r0, c0, r1, c1, cells):
+        cell_r, cell_c = np.divmod(cells, self.grid.shape[1])
         rows = np.concatenate([[r0], cell_r.astype(np.float64), [r1]])
         cols = np.concatenate([[c0], cell_c.astype(np.float64), [c1]])
         keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
         return rows[keep], cols[keep]
+
+    def _widest_cells(self, r0, c0, r1, c1):
+        # The cells of the widest free path between two free points of one
+        # component. The search starts in a window around the two points and
+        # doubles its margin until it finds one, so a repair costs what its
+        # detour needs rather than the whole map.
+        sources = self._cells_holding(r0, c0)
+        targets = self._cells_holding(r1, c1)
+        if sources.size == 0 or targets.size == 0:
+            raise SegmapError(f"internal: a path point ({r0}, {c0}) or ({r1}, {c1}) is not free")
+        if self.component.ravel()[sources[0]] != self.component.ravel()[targets[0]]:
+            raise SegmapError(f"internal: ({r0}, {c0}) and ({r1}, {c1}) lie in parts of the "
+                              "free space that do not connect")
+        height, width = self.grid.shape
+        margin = max(REPAIR_MARGIN, int(max(abs(r1 - r0), abs(c1 - c0))))
+        while True:
+            window = np.array([min(r0, r1) - margin, min(c0, c1) - margin,
+                               max(r0, r1) + margin + 2, max(c0, c1) + margin + 2], dtype=np.int64)
+            cells = widest_cell_path(self.passable, self.distance_m, sources, targets, window)
+            whole = window[0] <= 0 and window[1] <= 0 and window[2] >= height and window[3] >= width
+            if cells.size or whole:
+                break
+            margin *= 2
+        if cells.size == 0:
+            raise SegmapError(f"internal: no free path between ({r0}, {c0}) and ({r1}, {c1})")
+        return cells
 
     def _cells_holding(self, r, c):
         height, width = self.grid.shape
@@ -473,6 +546,9 @@ class Planner:
         ok = self.passable[rr, cc]
         return (rr[ok] * width + cc[ok]).astype(np.int64)
 
+    def _component_of_cell(self, cell):
+        return int(self.component.ravel()[cell])
+
     # -- public queries ------------------------------------------------------------
     def convergence_path(self, row, col):
         """The ascent of map cell ``(row, col)`` to its basin's mode, as a Route."""
@@ -480,19 +556,28 @@ class Planner:
         ascent = self._ascent(cell)
         basin = int(self.descent_basin[cell])
         rows, cols = self._visit(ascent, self._mode_ascent(basin), through_modes=True)
-        return self._finish(rows, cols, [basin])
+        return self._finish(rows, cols, [basin], self._component_of_cell(cell))
 
     def basin_route(self, source, target, cost="length"):
         """Basins from ``source`` to ``target`` along the cheapest walk of the basin graph.
 
         The search always runs from the lower basin index and the answer is
         reversed when needed, so a route and its reverse take the same basins.
+        It is :func:`networkx.dijkstra_path`'s walk, ties included.
+
+        Returns
+        -------
+        list of int or None
+            None when no walk joins the two basins.
         """
+        import networkx as nx
+
         if cost not in COSTS:
             raise SegmapError(f"cost must be one of {', '.join(COSTS)}, got {cost!r}")
         low, high = sorted((int(source), int(target)))
-        walk = shortest_walk(self.basin_adjacency, low, high, cost)
-        if walk is None:
+        try:
+            walk = nx.dijkstra_path(self.basin_graph, low, high, weight=cost)
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
             return None
         return walk if low == source else walk[::-1]
 
@@ -514,6 +599,10 @@ class Planner:
         Returns
         -------
         Route
+            Where the two points lie in one piece of free space but no walk of
+            the basin graph joins their basins (the free space between them
+            belongs to no region: a passage narrower than ``sliver_width``),
+            the route is the widest free path between them.
 
         Raises
         ------
@@ -521,20 +610,36 @@ class Planner:
             When a point is outside the map, in an obstacle or unknown space,
             in free space no region reaches, or the two are not connected.
         """
+        if cost not in COSTS:
+            raise SegmapError(f"cost must be one of {', '.join(COSTS)}, got {cost!r}")
         start_cell = self._query_cell(start, "start")
         goal_cell = self._query_cell(goal, "goal")
+        component = self._component_of_cell(start_cell)
+        if component != self._component_of_cell(goal_cell):
+            raise SegmapError(f"no route from start ({_xy(start)}) to goal ({_xy(goal)}): "
+                              "they lie in parts of the free space that do not connect")
+        start_r, start_c = self.grid.world_to_fractional_cell(*start)
+        goal_r, goal_c = self.grid.world_to_fractional_cell(*goal)
         source, target = int(self.descent_basin[start_cell]), int(self.descent_basin[goal_cell])
         basins = self.basin_route(source, target, cost)
         if basins is None:
-            raise SegmapError(f"no route from start ({_xy(start)}) to goal ({_xy(goal)}): "
-                              "they lie in parts of the free space that do not connect")
-        rows, cols = self._raw_path(basins, self._ascent(start_cell), self._ascent(goal_cell),
-                                    through_modes)
-        start_r, start_c = self.grid.world_to_fractional_cell(*start)
-        goal_r, goal_c = self.grid.world_to_fractional_cell(*goal)
+            return self._free_route(start_r, start_c, goal_r, goal_c, component)
+        rows, cols = self._raw_path(basins, self._ascent(start_cell, keep=False),
+                                    self._ascent(goal_cell, keep=False), through_modes)
         rows = np.concatenate([[start_r], rows, [goal_r]])
         cols = np.concatenate([[start_c], cols, [goal_c]])
-        return self._finish(rows, cols, basins, taut=not through_modes)
+        return self._finish(rows, cols, basins, component, taut=not through_modes)
+
+    def _free_route(self, r0, c0, r1, c1, component):
+        # The widest free path, for two points the basin graph does not join;
+        # the regions and basins are those of the cells it passes.
+        cells = self._widest_cells(r0, c0, r1, c1)
+        rows, cols = self._pulled(r0, c0, r1, c1, cells)
+        labels = self.live_labels.ravel()[cells]
+        basins = _without_repeats(labels[labels >= 0].tolist())
+        regions = _without_repeats(self.region_of_basin[np.asarray(basins, dtype=np.int64)]
+                                   .tolist())
+        return self._finish(rows, cols, basins, component, regions=regions)
 
     def region_crossings(self):
         """For each pair of touching regions, the basin crossing of highest clearance.
@@ -552,46 +657,51 @@ class Planner:
         """
         if self._crossings is None:
             self._crossings = self._find_region_crossings()
+            self._crossing_of = {(c["a"], c["b"]): c for c in self._crossings}
         return self._crossings
 
     def _find_region_crossings(self):
-        # See region_crossings.
+        # One sort over the basin borders: of each pair of regions, the usable
+        # basin border of highest clearance, ties to the lowest border index.
         region_of = np.append(self.region_of_basin, 0)
         region_labels = np.where(self.passable & (self.live_labels >= 0),
                                  region_of[np.maximum(self.live_labels, 0)] - 1, -1)
         regions = border_pairs(region_labels, self.distance_m)
         borders = self.basin_borders
-        ra = self.region_of_basin[borders["a"]]
-        rb = self.region_of_basin[borders["b"]]
+        ra = self.region_of_basin[borders["a"]].astype(np.int64)
+        rb = self.region_of_basin[borders["b"]].astype(np.int64)
+        between = np.flatnonzero((ra != rb) & np.isfinite(self.border_length))
+        if between.size == 0:
+            return []
+        low, high = np.minimum(ra, rb)[between], np.maximum(ra, rb)[between]
+        base = int(high.max()) + 1
+        key = low * base + high
+        order = np.lexsort((between, -borders["clearance"][between], key))
+        first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+        best = between[first]
+        region_keys = (regions["a"] + 1) * base + (regions["b"] + 1)
+        where = np.searchsorted(region_keys, key[first])
+        flip = ra[best] != low[first]
         crossings = []
-        for k in range(regions["a"].size):
-            a, b = int(regions["a"][k]) + 1, int(regions["b"][k]) + 1
-            between = np.flatnonzero(((ra == a) & (rb == b)) | ((ra == b) & (rb == a)))
-            between = between[np.isfinite([self._edge_length(i) for i in between])]
-            if between.size == 0:
-                continue
-            best = between[np.lexsort((between, -borders["clearance"][between]))[0]]
-            flip = ra[best] != a
+        for k, index, swap, a, b, at in zip(best.tolist(), best.tolist(), flip.tolist(),
+                                            low[first].tolist(), high[first].tolist(),
+                                            where.tolist()):
+            pick = ("b", "a") if swap else ("a", "b")
             crossings.append({
                 "a": a, "b": b,
-                "basin_a": int(borders["b"][best] if flip else borders["a"][best]),
-                "basin_b": int(borders["a"][best] if flip else borders["b"][best]),
-                "cell_a": int(borders["cell_b"][best] if flip else borders["cell_a"][best]),
-                "cell_b": int(borders["cell_a"][best] if flip else borders["cell_b"][best]),
-                "clearance": float(borders["clearance"][best]),
-                "border_cells": int(regions["border_cells"][k])})
+                "basin_a": int(borders[pick[0]][k]), "basin_b": int(borders[pick[1]][k]),
+                "cell_a": int(borders["cell_" + pick[0]][k]),
+                "cell_b": int(borders["cell_" + pick[1]][k]),
+                "clearance": float(borders["clearance"][k]),
+                "border_cells": int(regions["border_cells"][at])})
         return crossings
-
-    def _edge_length(self, index):
-        a, b = int(self.basin_borders["a"][index]), int(self.basin_borders["b"][index])
-        edge = self.basin_adjacency.get(a, {}).get(b)
-        return np.inf if edge is None else edge["length"]
 
     def region_edge_path(self, region_a, region_b, through_modes=False):
         """The path of a region edge: centre of ``region_a`` -> passage -> centre of ``region_b``.
 
         Inside each region the path follows the region's own basins (shortest
-        by length) from the centre's basin to the basin of the crossing. A
+        by length) from the centre's basin to the basin of the crossing; all
+        edges of a region come from one search from its centre's basin. A
         centre inside clutter (which the mean-shift looks through) is not
         free: the path then ends at the last free point of its chain.
         """
@@ -601,35 +711,65 @@ class Planner:
         return self._edge_paths[key]
 
     def _region_edge_path(self, region_a, region_b, through_modes):
-        crossing = next((c for c in self.region_crossings()
-                         if (c["a"], c["b"]) == tuple(sorted((region_a, region_b)))), None)
+        pair = tuple(sorted((region_a, region_b)))
+        self.region_crossings()
+        crossing = self._crossing_of.get(pair)
         if crossing is None:
             raise SegmapError(f"regions {region_a} and {region_b} do not touch")
         if crossing["a"] != region_a:
-            crossing = {**crossing, "basin_a": crossing["basin_b"], "basin_b": crossing["basin_a"]}
-        inside_a = self._walk_inside(region_a, int(self.representative[region_a - 1]),
-                                     crossing["basin_a"])
-        inside_b = self._walk_inside(region_b, crossing["basin_b"],
-                                     int(self.representative[region_b - 1]))
+            crossing = {**crossing, "basin_a": crossing["basin_b"], "basin_b": crossing["basin_a"],
+                        "cell_a": crossing["cell_b"], "cell_b": crossing["cell_a"]}
+        inside_a = self._walk_from_centre(region_a, crossing["basin_a"])
+        inside_b = self._walk_from_centre(region_b, crossing["basin_b"])[::-1]
         basins = inside_a + inside_b
         rows, cols = self._raw_path(basins, self._mode_ascent(basins[0]),
                                     self._mode_ascent(basins[-1]), through_modes)
         (row_a, col_a), (row_b, col_b) = self.centres[region_a - 1], self.centres[region_b - 1]
         rows = np.concatenate([[row_a], rows, [row_b]])
         cols = np.concatenate([[col_a], cols, [col_b]])
-        return self._finish(rows, cols, basins)
+        return self._finish(rows, cols, basins, self._component_of_cell(crossing["cell_a"]))
 
-    def _walk_inside(self, region, source, target):
-        low, high = sorted((source, target))
-        walk = shortest_walk(self.basin_adjacency, low, high, "length",
-                             within=lambda basin: self.basin_region[basin] == region)
-        if walk is None:
-            # A region whose basins touch only through clutter: go round by
-            # the neighbouring basins.
-            walk = shortest_walk(self.basin_adjacency, low, high, "length")
-        if walk is None:
-            raise SegmapError(f"internal: basins {low} and {high} of region {region} do not connect")
-        return walk if low == source else walk[::-1]
+    def _walk_from_centre(self, region, target):
+        # Basins from the region's representative to ``target``: one shortest
+        # path tree per region over its own basins, kept for all its edges.
+        source = int(self.representative[region - 1])
+        for inside in (True, False):
+            pred = self._tree(region, source, inside)
+            if target in pred:
+                walk = [target]
+                while walk[-1] != source:
+                    walk.append(pred[walk[-1]][0])
+                return walk[::-1]
+        raise SegmapError(f"internal: basins {source} and {target} of region {region} "
+                          "do not connect")
+
+    def _tree(self, region, source, inside):
+        # networkx's predecessors of a single-source Dijkstra: the first
+        # predecessor of each node is the one networkx.dijkstra_path takes.
+        # ``inside`` searches the graph of the edges within regions, in which
+        # the source's component lies in its region; the whole basin graph is
+        # searched only for a region whose basins touch through clutter.
+        import networkx as nx
+
+        key = (region, inside)
+        if key not in self._trees:
+            graph = self._inside_graph() if inside else self.basin_graph
+            self._trees[key] = nx.dijkstra_predecessor_and_distance(graph, source,
+                                                                    weight="length")[0]
+        return self._trees[key]
+
+    def _inside_graph(self):
+        import networkx as nx
+
+        if self._inside is None:
+            # The same edges in the same order as the basin graph, so ties
+            # between walks go the same way.
+            region = self.region_of_basin
+            self._inside = nx.Graph()
+            self._inside.add_nodes_from(self.basin_graph)
+            self._inside.add_edges_from(edge for edge in self._edges
+                                        if region[edge[0]] == region[edge[1]])
+        return self._inside
 
     # -- query checks ----------------------------------------------------------------
     def _query_cell(self, point, name):
@@ -653,60 +793,12 @@ class Planner:
         return row * self.grid.shape[1] + col
 
 
-def shortest_walk(adjacency, source, target, weight, within=None):
-    """The cheapest walk from ``source`` to ``target`` (Dijkstra's algorithm).
+def free_components(passable):
+    """The 8-connected components of free space: 1, 2, ... per passable cell, 0 elsewhere."""
+    from scipy import ndimage
 
-    It is the walk ``networkx.dijkstra_path`` returns on the same graph (on
-    its subgraph induced by ``within``), ties included: the fringe is
-    ordered by cost, then by the order nodes were reached, and neighbours
-    are visited in the order of ``adjacency``.
-
-    Parameters
-    ----------
-    adjacency : dict
-        ``adjacency[u][v]`` is the attribute dict of edge ``(u, v)``; both
-        directions are present.
-    source, target : hashable
-        Nodes of ``adjacency``.
-    weight : str
-        The edge attribute to minimise (non-negative).
-    within : callable, optional
-        ``within(node)`` is true for the nodes the walk may pass through.
-
-    Returns
-    -------
-    list or None
-        The nodes from ``source`` to ``target``, or None when no walk
-        connects them.
-    """
-    if source == target:
-        return [source]
-    settled = set()
-    best = {source: 0}
-    previous = {}
-    order = itertools.count()
-    fringe = [(0, next(order), source)]
-    while fringe:
-        cost, _, node = heapq.heappop(fringe)
-        if node in settled:
-            continue
-        settled.add(node)
-        if node == target:
-            break
-        for neighbour, edge in adjacency[node].items():
-            if neighbour in settled or (within is not None and not within(neighbour)):
-                continue
-            through = cost + edge[weight]
-            if neighbour not in best or through < best[neighbour]:
-                best[neighbour] = through
-                previous[neighbour] = node
-                heapq.heappush(fringe, (through, next(order), neighbour))
-    if target not in settled:
-        return None
-    walk = [target]
-    while walk[-1] in previous:
-        walk.append(previous[walk[-1]])
-    return walk[::-1]
+    labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+    return np.ascontiguousarray(labels, dtype=np.int32)
 
 
 def _xy(point):
@@ -722,7 +814,7 @@ def _without_repeats(values):
 
 
 def _rounded_poses(poses):
-    return [[round(float(x), DECIMALS), round(float(y), DECIMALS)] for x, y in poses]
+    return np.round(np.asarray(poses, dtype=np.float64).reshape(-1, 2), DECIMALS).tolist()
 
 
 def region_centres(segmentation):
@@ -780,9 +872,10 @@ def routing_npz_bytes(segmentation):
     """``routing.npz``: the arrays a planner needs that the map and parameters do not give.
 
     Written as a zip with fixed timestamps, so the same segmentation always
-    gives the same bytes; ``numpy.load`` reads it. Deflated at the fastest
-    level, since writing it is part of every run: on Freiburg101 23 ms for
-    263 kB instead of 57 ms for 171 kB.
+    gives the same bytes; ``numpy.load`` reads it. Integers are stored in the
+    smallest type that holds them (basins and steps in 16 bits on most maps)
+    and deflated at the fastest level, since writing the file is part of
+    every run.
     """
     ms, working = segmentation.mean_shift, segmentation.working
     arrays = {
@@ -790,13 +883,13 @@ def routing_npz_bytes(segmentation):
         "fingerprint": np.array(grid_fingerprint(segmentation.grid)),
         "factor": np.array(working.factor, dtype=np.int64),
         "working_shape": np.array(working.shape, dtype=np.int64),
-        "basin_labels": np.ascontiguousarray(segmentation.basin_labels, dtype=np.int32),
-        "region_of_basin": np.asarray(segmentation.region_of_basin, dtype=np.int32),
+        "basin_labels": _compact(segmentation.basin_labels),
+        "region_of_basin": _compact(segmentation.region_of_basin),
         "representative": representative_basins(segmentation),
         "centres": region_centres(segmentation),
-        "next_cell": np.asarray(ms.next_cell, dtype=np.int64),
-        "steps": np.asarray(ms.steps, dtype=np.int64),
-        "basin_of_cell": np.asarray(ms.basin_of_cell, dtype=np.int32),
+        "next_cell": _compact(ms.next_cell),
+        "steps": _compact(ms.steps),
+        "basin_of_cell": _compact(ms.basin_of_cell),
         "basin_mode": np.asarray(ms.basin_mode, dtype=np.int64),
     }
     buffer = io.BytesIO()
@@ -809,6 +902,18 @@ def routing_npz_bytes(segmentation):
             info.external_attr = 0o644 << 16
             archive.writestr(info, member.getvalue(), compresslevel=1)
     return buffer.getvalue()
+
+
+def _compact(values):
+    # The smallest of int16 and int32 (or int64) that holds every value.
+    values = np.ascontiguousarray(values)
+    low = int(values.min()) if values.size else 0
+    high = int(values.max()) if values.size else 0
+    for kind in (np.int16, np.int32):
+        info = np.iinfo(kind)
+        if info.min <= low and high <= info.max:
+            return values.astype(kind, copy=False)
+    return values.astype(np.int64, copy=False)
 
 
 def _read_routing(path):

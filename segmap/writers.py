@@ -1,6 +1,10 @@
-"""Output writers. Every file is written atomically: a temporary file in the
-same folder, then a rename, so a run stopped at any moment leaves either the
-old file or the new one, never half of one."""
+"""Output writers: a segmentation's output folder, file by file.
+
+Every file is written atomically: a temporary file in the same folder, then a
+rename, so a run stopped at any moment leaves either the old file or the new
+one, never half of one. The graph and path files come from the modules below
+this one, :mod:`segmap.graph` and :mod:`segmap.paths`; the images are
+encoded here."""
 
 import json
 import os
@@ -12,7 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .graph import geojson_bytes, graphml_bytes, topological_graph
 from .grid import OCCUPIED, UNKNOWN
+from .io import image_origin
+from .paths import Planner, paths_json_bytes, routing_npz_bytes
 
 
 @contextmanager
@@ -239,16 +246,6 @@ def segmentation_record(segmentation, include_timings=True):
     return record
 
 
-def image_origin(grid):
-    """The origin of the original (uncropped) image, which the output images cover."""
-    if grid.window is None:
-        return grid.origin
-    row0, col0, full_height, _ = grid.window
-    rows_below = full_height - (row0 + grid.shape[0])
-    x, y = grid._to_world(-col0 * grid.resolution, -rows_below * grid.resolution)
-    return (float(x), float(y), float(grid.origin[2]))
-
-
 def _region_record(region, grid):
     row0, col0 = grid.offset
     return {"id": region.id, "x": round(region.x, 6), "y": round(region.y, 6),
@@ -275,13 +272,10 @@ def render_outputs(segmentation, include_timings=True):
         "regions.png": png_bytes(regions_rgb(labels, cells)),
         "overlay.png": png_bytes(overlay_rgb(labels, cells, centres)),
     }
-    # The graph, the region outlines, the edge paths and what `segmap path
-    # --segmentation` reloads all come from one planner, built once here.
-    from .graph import geojson_bytes, region_graph_parts, region_graphml_bytes
-    from .paths import Planner, paths_json_bytes, routing_npz_bytes
-
+    # The graph, the edge paths and what `segmap path --segmentation` reloads
+    # all come from one planner, built once here.
     planner = Planner.from_segmentation(segmentation)
-    files["graph.graphml"] = region_graphml_bytes(*region_graph_parts(segmentation, planner))
+    files["graph.graphml"] = graphml_bytes(topological_graph(segmentation, planner))
     files["regions.geojson"] = geojson_bytes(segmentation)
     files["paths.json"] = paths_json_bytes(segmentation, planner)
     files["routing.npz"] = routing_npz_bytes(segmentation)

@@ -13,7 +13,8 @@ from shapely.geometry import Point, shape
 
 from conftest import shared_path
 from segmap.api import segment
-from segmap.graph import (EDGE_ATTRIBUTES, NODE_ATTRIBUTES, border_pairs, graphml_bytes,
+from segmap.borders import border_pairs
+from segmap.graph import (EDGE_ATTRIBUTES, NODE_ATTRIBUTES, graphml_bytes,
                           regions_geojson, topological_graph)
 from segmap.grid import FREE, OccupancyGrid
 from segmap.io import load_map

@@ -1,6 +1,5 @@
-"""The output writers' own encodings, which replace Pillow's PNG writer and
-networkx on every `segmap segment` run: PNG images, their colour tables,
-graph.graphml, and the basin walks of the planner."""
+"""The output writers' encodings: PNG images (written with numpy and zlib), their
+colour tables, and graph.graphml (networkx)."""
 
 import io
 import subprocess
@@ -13,11 +12,9 @@ from PIL import Image
 
 from conftest import REPO
 from segmap.api import segment
-from segmap.graph import (graph_from_parts, graphml_bytes, region_graph_parts, region_graphml_bytes,
-                          topological_graph)
+from segmap.graph import graphml_bytes, region_graph_parts, region_graphml_bytes, topological_graph
 from segmap.grid import FREE, OCCUPIED, UNKNOWN
 from segmap.io import load_map
-from segmap.paths import Planner, shortest_walk
 from segmap.writers import map_greys, png_bytes, region_colours, regions_rgb
 
 
@@ -85,97 +82,18 @@ def test_reading_a_png_map_imports_only_the_plugins_of_the_loaders_formats(tmp_p
     assert set(out.stdout.split()) == expected
 
 
-# -- graph.graphml without networkx -------------------------------------------------
-def _networkx_graphml(graph):
-    # networkx's own writer with Python's XML library (write_graphml picks
-    # lxml when installed, which indents differently).
+# -- graph.graphml ---------------------------------------------------------------------
+def test_graphml_is_what_networkx_writes_with_pythons_xml_writer():
+    segmentation = segment(load_map(REPO / "maps" / "office.yaml"))
+    graph = topological_graph(segmentation)
     buffer = io.BytesIO()
     nx.readwrite.graphml.write_graphml_xml(graph, buffer, encoding="utf-8", prettyprint=True,
                                            named_key_ids=True)
-    return buffer.getvalue()
-
-
-def _node(k):
-    return {"id": k, "x": 0.5 * k, "y": -1.25, "area_m2": 3.0 + k, "max_clearance_m": 0.1, "n_cells": 7 * k}
-
-
-def _edge(k):
-    return {"border_cells": k, "passage_x": 1.0 / (k + 3), "passage_y": 2.0, "passage_width_m": 0.75,
-            "length_m": 10.0 + k}
-
-
-@pytest.mark.parametrize("nodes, pairs", [
-    ([], []),
-    ([1], []),
-    ([1, 2, 3], [(1, 2), (2, 3), (1, 3)]),
-    # unsorted nodes and edges, an edge given high end first
-    ([3, 1, 4, 2], [(4, 1), (2, 3), (1, 2), (3, 4), (1, 3)]),
-])
-def test_region_graphml_is_what_networkx_writes(nodes, pairs):
-    attributes = {"frame_id": "map", "resolution": 0.05}
-    nodes = [(k, _node(k)) for k in nodes]
-    edges = [(a, b, _edge(a * 10 + b)) for a, b in pairs]
-    assert region_graphml_bytes(attributes, nodes, edges) == \
-        _networkx_graphml(graph_from_parts(attributes, nodes, edges))
-
-
-def test_segment_graphml_is_what_networkx_writes_of_the_region_graph():
-    segmentation = segment(load_map(REPO / "maps" / "office.yaml"))
-    planner = Planner.from_segmentation(segmentation)
-    graph = topological_graph(segmentation, planner)
-    data = region_graphml_bytes(*region_graph_parts(segmentation, planner))
     assert graph.number_of_edges() > 5
-    assert data == _networkx_graphml(graph) == graphml_bytes(graph)
+    assert graphml_bytes(graph) == buffer.getvalue()
+    assert region_graphml_bytes(*region_graph_parts(segmentation)) == buffer.getvalue()
 
 
 def test_region_graphml_refuses_types_graphml_lacks():
-    with pytest.raises(TypeError):
+    with pytest.raises(nx.NetworkXError, match="does not support"):
         region_graphml_bytes({"frame_id": ["map"]}, [], [])
-
-
-# -- basin walks without networkx ----------------------------------------------------
-def _random_graph(rng, n, p):
-    # Integer weights make equal-cost walks common, so tie-breaking is tested.
-    adjacency = {node: {} for node in range(n)}
-    for a in range(n):
-        for b in range(a + 1, n):
-            if rng.random() < p:
-                edge = {"length": float(rng.integers(1, 4)), "clearance": float(rng.integers(0, 3))}
-                adjacency[a][b] = adjacency[b][a] = edge
-    return adjacency
-
-
-def test_shortest_walk_is_the_walk_networkx_finds():
-    rng = np.random.default_rng(6)
-    checked = 0
-    for trial in range(60):
-        n = int(rng.integers(2, 14))
-        adjacency = _random_graph(rng, n, float(rng.uniform(0.15, 0.6)))
-        graph = nx.Graph()
-        graph.add_nodes_from(adjacency)
-        for a in adjacency:
-            for b, edge in adjacency[a].items():
-                if a < b:
-                    graph.add_edge(a, b, **edge)
-        group = {node: int(rng.integers(0, 2)) for node in adjacency}
-        for source in range(n):
-            for target in range(source, n):
-                for weight in ("length", "clearance"):
-                    try:
-                        expected = nx.dijkstra_path(graph, source, target, weight=weight)
-                    except nx.NetworkXNoPath:
-                        expected = None
-                    assert shortest_walk(adjacency, source, target, weight) == expected
-                    if group[source] != group[target]:
-                        continue
-                    members = [node for node in adjacency if group[node] == group[source]]
-                    try:
-                        expected = nx.dijkstra_path(graph.subgraph(members), source, target,
-                                                    weight=weight)
-                    except nx.NetworkXNoPath:
-                        expected = None
-                    walk = shortest_walk(adjacency, source, target, weight,
-                                         within=lambda node, g=group[source]: group[node] == g)
-                    assert walk == expected
-                    checked += 1
-    assert checked > 500

@@ -14,7 +14,7 @@ ties by cell index, so every result is the same whatever the thread count.
 import heapq
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _SQRT2 = np.sqrt(2.0)
 _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
@@ -50,20 +50,28 @@ def _point_clearance(passable, distance, r, c):
 
 
 @njit(cache=True)
-def _grid_line_cuts(a0, a1, delta, cuts, n):
-    # Append to cuts[n:] the fractions of a segment (a0 -> a1 along one axis) where it
-    # crosses a cell boundary of that axis; returns the new count.
-    if delta == 0.0:
-        return n
+def _grid_lines(a0, a1):
+    # The cell boundaries (half-integers) strictly between a0 and a1 along one
+    # axis: the first one and how many.
     lo = min(a0, a1)
     hi = max(a0, a1)
-    line = np.floor(lo + 0.5) + 0.5
+    first = np.floor(lo + 0.5) + 0.5
+    while not first > lo:
+        first += 1.0
+    count = 0
+    line = first
     while line < hi:
-        if line > lo:
-            cuts[n] = (line - a0) / delta
-            n += 1
+        count += 1
         line += 1.0
-    return n
+    return first, count
+
+
+@njit(cache=True)
+def _cut(a0, delta, first, count, k):
+    # The fraction of the segment at its k-th crossing of this axis's lines,
+    # crossings taken in the order the segment meets them.
+    line = first + k if delta > 0.0 else first + (count - 1 - k)
+    return (line - a0) / delta
 
 
 @njit(cache=True)
@@ -73,7 +81,8 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
     The segment is cut where it crosses the grid lines; each piece lies in
     one cell (or on the line between two) and is free if a passable cell holds
     it. The clearance of a piece is the larger ``distance`` of the passable
-    cells holding it.
+    cells holding it. The crossings of the two axes are merged as the segment
+    meets them, without a buffer: this runs for every step of every chain.
 
     Returns
     -------
@@ -83,34 +92,40 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
     """
     dr = r1 - r0
     dc = c1 - c0
-    n_r = int(abs(np.floor(r1 + 0.5) - np.floor(r0 + 0.5))) + 2
-    n_c = int(abs(np.floor(c1 + 0.5) - np.floor(c0 + 0.5))) + 2
-    cuts = np.empty(n_r + n_c + 2)
-    n = 0
-    cuts[n] = 0.0
-    n += 1
-    cuts[n] = 1.0
-    n += 1
-    n = _grid_line_cuts(r0, r1, dr, cuts, n)
-    n = _grid_line_cuts(c0, c1, dc, cuts, n)
-    cuts = np.sort(cuts[:n])
-    lowest = np.inf
     if dr == 0.0 and dc == 0.0:
         return _point_clearance(passable, distance, r0, c0)
-    for k in range(n - 1):
-        if cuts[k + 1] - cuts[k] <= 1e-12:
-            continue
-        t = 0.5 * (cuts[k] + cuts[k + 1])
-        # Pieces parallel to an axis keep that coordinate exactly, so a piece
-        # on a grid line is recognised as such.
-        r = r0 if dr == 0.0 else r0 + t * dr
-        c = c0 if dc == 0.0 else c0 + t * dc
-        here = _point_clearance(passable, distance, r, c)
-        if here < 0.0:
-            return -1.0
-        if here < lowest:
-            lowest = here
-    return lowest
+    first_r, count_r = _grid_lines(r0, r1) if dr != 0.0 else (0.0, 0)
+    first_c, count_c = _grid_lines(c0, c1) if dc != 0.0 else (0.0, 0)
+    lowest = np.inf
+    k_r = 0
+    k_c = 0
+    previous = 0.0
+    while True:
+        t_r = _cut(r0, dr, first_r, count_r, k_r) if k_r < count_r else 2.0
+        t_c = _cut(c0, dc, first_c, count_c, k_c) if k_c < count_c else 2.0
+        if t_r <= t_c:
+            t = t_r
+            k_r += 1
+        else:
+            t = t_c
+            k_c += 1
+        last = t >= 1.0
+        if last:
+            t = 1.0
+        if t - previous > 1e-12:
+            middle = 0.5 * (previous + t)
+            # Pieces parallel to an axis keep that coordinate exactly, so a
+            # piece on a grid line is recognised as such.
+            r = r0 if dr == 0.0 else r0 + middle * dr
+            c = c0 if dc == 0.0 else c0 + middle * dc
+            here = _point_clearance(passable, distance, r, c)
+            if here < 0.0:
+                return -1.0
+            if here < lowest:
+                lowest = here
+        previous = t
+        if last:
+            return lowest
 
 
 @njit(cache=True)
@@ -233,16 +248,19 @@ def chain_of(next_cell, steps, start):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor):
     """Length (map cells) and least clearance of every working cell's convergence path.
 
-    Cells are taken level by level in increasing number of steps, so each
-    successor is done before the cells that step onto it, and the cells of
-    one level, independent of each other, in parallel. Lengths run between
+    Cells are taken in increasing number of steps (a counting sort), so each
+    successor is done before the cells that step onto it. Lengths run between
     working cell centres (``safe_width`` working cells a row, ``factor`` map
     cells each); clearances between poses, NaN poses skipped. Cells without a
     basin get length ``inf`` and clearance -1.
+
+    One thread: a level of cells is too little work for a parallel loop of
+    its own, and on a machine whose other core is busy the hundred or so
+    parallel loops of one call took ten times as long as this single pass.
     """
     n = next_cell.shape[0]
     length = np.full(n, np.inf)
@@ -253,7 +271,6 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, s
             top = steps[i]
     if top < 0:
         return length, lowest
-    # Counting sort by steps: level s holds order[first[s]:first[s + 1]].
     first = np.zeros(top + 2, dtype=np.int64)
     for i in range(n):
         if steps[i] >= 0:
@@ -267,30 +284,77 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, s
         if s >= 0:
             order[slot[s]] = i
             slot[s] += 1
-    farthest = distance.max()
-    for s in range(top + 1):
-        for k in prange(first[s], first[s + 1]):
-            cell = order[k]
-            nxt = next_cell[cell]
-            # A cell without a pose (NaN: inside clutter) adds no clearance.
-            posed = not np.isnan(pose_rows[cell])
-            here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
-                if posed else np.inf
-            if s == 0:
-                length[cell] = 0.0
-                lowest[cell] = here if posed else farthest
-                continue
-            dr = float(nxt // safe_width - cell // safe_width)
-            dc = float(nxt % safe_width - cell % safe_width)
-            step = here
-            if posed and not np.isnan(pose_rows[nxt]):
-                step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
-                                         pose_rows[nxt], pose_cols[nxt])
-                if step < 0.0:
-                    step = here
-            length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
-            lowest[cell] = min(lowest[nxt], step)
+    farthest = distance.max() if distance.size else 0.0
+    for k in range(order.shape[0]):
+        cell = order[k]
+        nxt = next_cell[cell]
+        # A cell without a pose (NaN: inside clutter) adds no clearance.
+        posed = not np.isnan(pose_rows[cell])
+        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
+            if posed else np.inf
+        if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1:
+            # A mode, or a chain the successors do not carry on (then it ends here).
+            length[cell] = 0.0
+            lowest[cell] = here if posed else farthest
+            continue
+        dr = float(nxt // safe_width - cell // safe_width)
+        dc = float(nxt % safe_width - cell % safe_width)
+        step = here
+        if posed and not np.isnan(pose_rows[nxt]):
+            step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
+                                     pose_rows[nxt], pose_cols[nxt])
+            if step < 0.0:
+                step = here
+        length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
+        lowest[cell] = min(lowest[nxt], step)
     return length, lowest
+
+
+@njit(cache=True)
+def point_components(component, rows, cols):
+    """The free-space component of each point: that of the passable cells whose
+    closed squares hold it, 0 for a point inside an obstacle or a NaN point.
+
+    The cells holding one point share a corner, so they are 8-neighbours and
+    all in one component.
+
+    Parameters
+    ----------
+    component : ndarray of int32, shape (H, W)
+        8-connected component of each passable cell (1, 2, ...), 0 elsewhere.
+    rows, cols : ndarray of float64
+        Fractional map cells.
+
+    Returns
+    -------
+    ndarray of int32
+    """
+    height, width = component.shape
+    out = np.zeros(rows.shape[0], dtype=np.int32)
+    for k in range(rows.shape[0]):
+        if np.isnan(rows[k]) or np.isnan(cols[k]):
+            continue
+        ra, rb = _axis_cells(rows[k])
+        ca, cb = _axis_cells(cols[k])
+        for rr in range(ra, rb + 1):
+            for cc in range(ca, cb + 1):
+                if 0 <= rr < height and 0 <= cc < width and component[rr, cc] > out[k]:
+                    out[k] = component[rr, cc]
+    return out
+
+
+@njit(cache=True)
+def shared_tail(a, b):
+    """How many cells two convergence chains share at their ends.
+
+    Chains of successors form trees rooted at the modes, so two chains of one
+    basin share a tail from where they meet; the cells before it are apart.
+    """
+    n = min(a.shape[0], b.shape[0])
+    k = 0
+    while k < n and a[a.shape[0] - 1 - k] == b[b.shape[0] - 1 - k]:
+        k += 1
+    return k
 
 
 # -- searches over map cells --------------------------------------------------
