@@ -10,7 +10,8 @@ style. Two graphs are involved:
   which is what a user sees and what ``graph.graphml`` holds (written by
   networkx).
 
-``regions.geojson`` gives each region's outline in world metres.
+``regions.geojson`` gives each region's outline in world metres, traced from
+the label image in one pass (:func:`segmap.kernels.outlines.label_outlines`).
 
 Modules below this one: :mod:`segmap.paths` (the planner, which supplies the
 region crossings and edge paths) and :mod:`segmap.borders`.
@@ -21,6 +22,7 @@ import json
 
 import numpy as np
 
+from .kernels.outlines import label_outlines
 from .paths import DECIMALS, Planner
 
 #: Node attributes of the region graph, with their GraphML types.
@@ -150,94 +152,88 @@ def region_graphml_bytes(attributes, nodes, edges):
 
 
 # -- regions.geojson ------------------------------------------------------------
-def region_polygons(labels, grid):
-    """Each region's cells as a shapely (Multi)Polygon in world metres, holes included.
+def region_outlines(labels, grid):
+    """Each region's outline as polygon rings in world metres, holes included.
 
-    Cells become the squares between their corners (centre +/- half a cell),
-    row runs are merged, and the union is mapped to the world frame through
-    the grid's transform (rotation by the origin's yaw included).
+    Cells are the squares between their corners (centre +/- half a cell); a
+    region's outline is the boundary of the union of its squares, traced from
+    the label image, and mapped to the world frame through the grid's
+    transform (rotation by the origin's yaw included). Rings keep only the
+    corners where they turn.
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape grid.shape
+        0 = no region.
+    grid : OccupancyGrid
 
     Returns
     -------
     dict
-        Region id -> Polygon or MultiPolygon, exterior rings counter-clockwise
-        and holes clockwise (RFC 7946).
+        Region id -> list of polygons, one per piece of the region whose
+        cells are 4-connected (pieces that only touch at a corner are
+        polygons of their own, as valid geometry requires), in the raster
+        order of their first cell; each polygon a list of rings, the
+        exterior first (counter-clockwise) and then its holes (clockwise),
+        each ring an ``(n, 2)`` array of world ``(x, y)`` closed by repeating
+        its first point (RFC 7946).
     """
-    import shapely
-    from shapely.affinity import affine_transform
-    from shapely.geometry.polygon import orient
-
-    runs = _row_runs(labels)
-    if runs["label"].size == 0:
+    corners, starts, ring_label, ring_piece, ring_area = label_outlines(
+        np.ascontiguousarray(labels))
+    if ring_label.size == 0:
         return {}
-    boxes = shapely.box(runs["start"], runs["row"], runs["stop"], runs["row"] + 1)
     ox, oy, yaw = grid.origin
     height = grid.shape[0]
     cos, sin, res = np.cos(yaw) * grid.resolution, np.sin(yaw) * grid.resolution, grid.resolution
     # Corner (row R, column C) lies at local (C * res, (height - R) * res).
-    matrix = [cos, sin, sin, -cos, ox - np.sin(yaw) * height * res, oy + np.cos(yaw) * height * res]
-    order = np.argsort(runs["label"], kind="mergesort")
-    labels_sorted = runs["label"][order]
-    bounds = np.flatnonzero(np.r_[True, labels_sorted[1:] != labels_sorted[:-1], True])
-    polygons = {}
-    for k in range(bounds.size - 1):
-        members = order[bounds[k]:bounds[k + 1]]
-        shape = shapely.union_all(boxes[members]).simplify(0.0)
-        shape = affine_transform(shape, matrix)
-        if shape.geom_type == "Polygon":
-            shape = orient(shape, 1.0)
-        else:
-            shape = shapely.MultiPolygon([orient(part, 1.0) for part in shape.geoms])
-        polygons[int(labels_sorted[bounds[k]])] = shape
-    return polygons
+    rows, cols = corners[:, 0].astype(np.float64), corners[:, 1].astype(np.float64)
+    x = cos * cols + sin * rows + (ox - np.sin(yaw) * height * res)
+    y = sin * cols - cos * rows + (oy + np.cos(yaw) * height * res)
+    xy = np.stack([x, y], axis=1)
+    # Per region, per piece (first cell), the exterior first and holes in order.
+    order = np.lexsort((np.arange(ring_label.size), ring_area <= 0, ring_piece, ring_label))
+    outlines = {}
+    for k in order.tolist():
+        ring = xy[starts[k]:starts[k + 1]]
+        ring = np.concatenate([ring, ring[:1]])
+        polygons = outlines.setdefault(int(ring_label[k]), {})
+        polygons.setdefault(int(ring_piece[k]), []).append(ring)
+    return {label: list(pieces.values()) for label, pieces in outlines.items()}
 
 
-def _row_runs(labels):
-    # Maximal runs of one positive label along each row.
-    height, width = labels.shape
-    padded = np.zeros((height, width + 2), dtype=np.int64)
-    padded[:, 1:-1] = labels
-    change = padded[:, 1:] != padded[:, :-1]
-    rows, edges = np.nonzero(change)
-    # Consecutive change points on a row bound the runs between them.
-    same_row = rows[1:] == rows[:-1]
-    starts, stops, run_rows = edges[:-1][same_row], edges[1:][same_row], rows[:-1][same_row]
-    values = labels[run_rows, starts] if starts.size else np.zeros(0, dtype=np.int64)
-    positive = values > 0
-    return {"row": run_rows[positive].astype(float), "start": starts[positive].astype(float),
-            "stop": stops[positive].astype(float), "label": values[positive].astype(np.int64)}
+def region_polygons(labels, grid):
+    """Each region's outline (:func:`region_outlines`) as a shapely Polygon or MultiPolygon."""
+    import shapely
+
+    shapes = {}
+    for label, polygons in region_outlines(labels, grid).items():
+        parts = [shapely.Polygon(rings[0], rings[1:]) for rings in polygons]
+        shapes[label] = parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
+    return shapes
 
 
 def regions_geojson(segmentation):
     """``regions.geojson``: a FeatureCollection of one polygon feature per region.
 
     Coordinates are world metres in the map frame (``frame_id`` "map", not
-    longitude and latitude); each feature's properties are its graph node's
-    attributes.
+    longitude and latitude), rounded to :data:`DECIMALS`; each feature's
+    properties are its graph node's attributes. A region in several pieces
+    that touch at most at corners is a MultiPolygon.
     """
-    polygons = region_polygons(segmentation.labels, segmentation.grid)
+    outlines = region_outlines(segmentation.labels, segmentation.grid)
     features = []
     for region in segmentation.regions:
-        shape = polygons.get(region.id)
-        geometry = None if shape is None else _rounded_geometry(shape)
+        polygons = outlines.get(region.id)
+        geometry = None
+        if polygons is not None:
+            coordinates = [[np.round(ring, DECIMALS).tolist() for ring in rings]
+                           for rings in polygons]
+            geometry = ({"type": "Polygon", "coordinates": coordinates[0]}
+                        if len(coordinates) == 1 else
+                        {"type": "MultiPolygon", "coordinates": coordinates})
         features.append({"type": "Feature", "id": int(region.id),
                          "properties": node_attributes(region), "geometry": geometry})
     return {"type": "FeatureCollection", "frame_id": "map", "features": features}
-
-
-def _rounded_geometry(shape):
-    import shapely
-
-    mapping = shapely.geometry.mapping(shape)
-
-    def rounded(rings):
-        return [[[round(float(x), DECIMALS), round(float(y), DECIMALS)] for x, y in ring]
-                for ring in rings]
-
-    if mapping["type"] == "Polygon":
-        return {"type": "Polygon", "coordinates": rounded(mapping["coordinates"])}
-    return {"type": "MultiPolygon",
-            "coordinates": [rounded(polygon) for polygon in mapping["coordinates"]]}
 
 
 def geojson_bytes(segmentation):

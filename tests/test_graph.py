@@ -18,6 +18,7 @@ from segmap.graph import (EDGE_ATTRIBUTES, NODE_ATTRIBUTES, graphml_bytes,
                           regions_geojson, topological_graph)
 from segmap.grid import FREE, OccupancyGrid
 from segmap.io import load_map
+from segmap.kernels.outlines import label_outlines
 from segmap.params import Params
 from segmap.paths import Planner
 
@@ -260,3 +261,53 @@ def test_border_pairs_match_a_plain_count_on_any_shape(shape):
         found, expected = border_pairs(labels, distance), _border_pairs_on_slices(labels, distance)
         for key, values in expected.items():
             assert found[key].dtype == values.dtype and np.array_equal(found[key], values), key
+
+
+def _union_of_cells(labels, label):
+    """A label's cells as a shapely union of unit squares, in the (x = col, y = -row) frame."""
+    rows, cols = np.nonzero(labels == label)
+    return shapely.union_all(shapely.box(cols, -rows - 1.0, cols + 1.0, -rows)).simplify(0.0)
+
+
+def _polygons_of_outlines(labels):
+    """label -> list of shapely polygons built from label_outlines' rings (same frame)."""
+    corners, starts, ring_label, ring_piece, ring_area = label_outlines(labels)
+    rings = {}
+    for k in range(ring_label.size):
+        xy = [(float(c), -float(r)) for r, c in corners[starts[k]:starts[k + 1]]]
+        rings.setdefault(int(ring_label[k]), {}).setdefault(int(ring_piece[k]), []).append(
+            (ring_area[k], xy))
+    polygons = {}
+    for label, pieces in rings.items():
+        for piece in pieces.values():
+            shells = [xy for area, xy in piece if area > 0]
+            assert len(shells) == 1, "one outer boundary per 4-connected piece"
+            polygons.setdefault(label, []).append(
+                shapely.Polygon(shells[0], [xy for area, xy in piece if area < 0]))
+    return polygons
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_outlines_are_the_union_of_the_cells_as_valid_polygons(seed):
+    # Random labels make every case: pieces touching at corners, holes touching
+    # the outer boundary or each other at a corner, holes with islands.
+    rng = np.random.default_rng(seed)
+    for trial in range(250):
+        shape = tuple(rng.integers(1, 13, size=2))
+        labels = rng.integers(0, int(rng.integers(1, 5)) + 1, size=shape).astype(np.int32)
+        if trial % 3 == 0:
+            labels = np.repeat(np.repeat(labels, 2, axis=0), 2, axis=1)
+        polygons = _polygons_of_outlines(labels)
+        assert sorted(polygons) == sorted(set(labels[labels > 0].tolist()))
+        for label, parts in polygons.items():
+            geometry = parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
+            expected = _union_of_cells(labels, label)
+            assert geometry.is_valid
+            assert geometry.equals(expected) and geometry.area == expected.area
+            # The same rings as the union: one polygon per 4-connected piece,
+            # the same holes, only the corners where the boundary turns.
+            pieces = ndimage.label(labels == label)[1]
+            assert len(parts) == pieces == len(getattr(expected, "geoms", [expected]))
+            assert sum(len(p.interiors) for p in parts) == sum(
+                len(p.interiors) for p in getattr(expected, "geoms", [expected]))
+            assert shapely.get_num_coordinates(geometry) == shapely.get_num_coordinates(expected)
