@@ -6,11 +6,10 @@ one, never half of one. The graph and path files come from the modules below
 this one, :mod:`segmap.graph` and :mod:`segmap.paths`; the images are
 encoded here."""
 
+import io
 import json
 import os
-import struct
 import tempfile
-import zlib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -98,25 +97,16 @@ def map_greys(cells):
     return _GREY_OF_STATE[cells]
 
 
-#: PNG colour type of each number of channels: grey, grey + alpha, RGB, RGBA.
-_PNG_COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-#: The PNG row filter used on every row: "Up", the difference to the row above.
-_PNG_FILTER_UP = 2
-
-
-def _png_chunk(kind, data):
-    return (struct.pack(">I", len(data)) + kind + data
-            + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF))
+#: Pillow's mode of each PNG kind this module writes: (dtype, channels) -> mode.
+_PNG_MODES = {("uint8", 1): "L", ("uint8", 2): "LA", ("uint8", 3): "RGB", ("uint8", 4): "RGBA",
+              ("uint16", 1): "I;16"}
 
 
 def png_bytes(array):
-    """PNG encoding of an image array; the same array always gives the same bytes.
+    """PNG encoding of an image array, by Pillow; the same array always gives the same bytes.
 
-    Every row is stored with the "Up" filter and deflated at level 1. On the
-    benchmark maps that is about as small as Pillow's adaptive filtering (within
-    5 %) at under half its time, which counts because the three images are
-    written on every run.
+    Deflated at level 1: at Pillow's default level 6 the images of a map take
+    about twice as long for half the size, and they are written on every run.
 
     Parameters
     ----------
@@ -134,24 +124,22 @@ def png_bytes(array):
     ValueError
         For another shape or dtype.
     """
+    from PIL import Image
+
     array = np.asarray(array)
     channels = 1 if array.ndim == 2 else (array.shape[2] if array.ndim == 3 else 0)
-    if channels not in _PNG_COLOUR_TYPES or array.dtype.kind != "u" \
-            or array.dtype.itemsize not in (1, 2) or (array.dtype.itemsize == 2 and channels != 1):
+    mode = _PNG_MODES.get((array.dtype.name, channels))
+    if mode is None:
         raise ValueError(f"no PNG encoding for an array of {array.dtype} with shape {array.shape}")
-    height, width = array.shape[:2]
-    depth = 8 * array.dtype.itemsize
-    rows = np.ascontiguousarray(array, dtype=array.dtype.newbyteorder(">")).view(np.uint8)
-    rows = rows.reshape(height, -1)
-    # One buffer for the filtered rows, each led by its filter byte: the
-    # images of a large map are tens of megabytes.
-    filtered = np.empty((height, rows.shape[1] + 1), dtype=np.uint8)
-    filtered[:, 0] = _PNG_FILTER_UP
-    filtered[:1, 1:] = rows[:1]
-    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
-    header = struct.pack(">IIBBBBB", width, height, depth, _PNG_COLOUR_TYPES[channels], 0, 0, 0)
-    return (_PNG_SIGNATURE + _png_chunk(b"IHDR", header)
-            + _png_chunk(b"IDAT", zlib.compress(filtered, 1)) + _png_chunk(b"IEND", b""))
+    if channels == 1:
+        array = array.reshape(array.shape[:2])
+    image = Image.fromarray(np.ascontiguousarray(array))
+    if image.mode != mode:
+        raise ValueError(f"Pillow reads an array of {array.dtype} with shape {array.shape} "
+                         f"as {image.mode}, not {mode}")
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG", compress_level=1)
+    return buffer.getvalue()
 
 
 def labels_png(labels):

@@ -1,5 +1,5 @@
-"""The output writers' encodings: PNG images (written with numpy and zlib), their
-colour tables, and graph.graphml (networkx)."""
+"""The output writers' encodings: PNG images (Pillow), their colour tables, and
+graph.graphml (networkx)."""
 
 import io
 import subprocess
