@@ -228,14 +228,15 @@ class Planner:
         self.component = free_components(self.passable)
         self.working_of_map = self._working_index_of_map_cells()
         # The descent starts from the map cells of working cells that have a
-        # convergence chain in a live basin: a working cell can carry a basin
-        # without a chain (cells the segmentation gave a basin afterwards),
-        # and its map cells then descend to a neighbour that has one.
+        # convergence chain in a live basin, the basin of the map cell itself:
+        # a working cell can carry a basin without a chain (cells the
+        # segmentation gave a basin afterwards), and a cell that a region kept
+        # whole gave to another basin is reached by that basin's descent.
         working = self.working_of_map
         working_basin = self.basin_of_cell[working].reshape(self.grid.shape)
         chained = (self.steps[working] >= 0).reshape(self.grid.shape)
         seed = (self.passable & chained & (working_basin >= 0)
-                & alive[np.maximum(working_basin, 0)] & (self.live_labels >= 0))
+                & alive[np.maximum(working_basin, 0)] & (self.live_labels == working_basin))
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(
