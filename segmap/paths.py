@@ -241,6 +241,10 @@ class Planner:
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(
             self.passable, self.live_labels, np.ascontiguousarray(seed), self.distance_m)
+        # The basin each free cell's descent reaches: its own, but in the
+        # pieces of a basin that only clutter joins to its seeds. Basins
+        # border each other where these touch, so every border has an edge path.
+        self.reached_basin = self.descent_basin.reshape(self.grid.shape)
         self.chain_length, self.chain_lowest = chain_measures(
             self.next_cell, self.steps, self.pose_rows, self.pose_cols,
             self.passable, self.distance_m, self.working_shape[1], float(self.factor))
@@ -319,7 +323,7 @@ class Planner:
         graph = nx.Graph()
         graph.add_nodes_from(np.flatnonzero(self.alive).tolist())
         # Only free cells can be crossed: clutter labelled with a region is not.
-        borders = border_pairs(np.where(self.passable, self.live_labels, -1), self.distance_m)
+        borders = border_pairs(self.reached_basin, self.distance_m)
         self.basin_borders = borders
         self.border_length = np.full(borders["a"].shape, np.inf)
         self._edges = []
@@ -636,7 +640,7 @@ class Planner:
         # the regions and basins are those of the cells it passes.
         cells = self._widest_cells(r0, c0, r1, c1)
         rows, cols = self._pulled(r0, c0, r1, c1, cells)
-        labels = self.live_labels.ravel()[cells]
+        labels = self.descent_basin[cells]
         basins = _without_repeats(labels[labels >= 0].tolist())
         regions = _without_repeats(self.region_of_basin[np.asarray(basins, dtype=np.int64)]
                                    .tolist())
@@ -646,7 +650,9 @@ class Planner:
         """For each pair of touching regions, the basin crossing of highest clearance.
 
         Regions touch where their free cells are 8-neighbours (clutter the
-        segmentation labels with a region cannot be crossed).
+        segmentation labels with a region cannot be crossed); a free cell
+        counts for the region of the basin its descent reaches (its own but in
+        a piece of a basin that only clutter joins to the rest).
 
         Returns
         -------
@@ -665,8 +671,7 @@ class Planner:
         # One sort over the basin borders: of each pair of regions, the usable
         # basin border of highest clearance, ties to the lowest border index.
         region_of = np.append(self.region_of_basin, 0)
-        region_labels = np.where(self.passable & (self.live_labels >= 0),
-                                 region_of[np.maximum(self.live_labels, 0)] - 1, -1)
+        region_labels = region_of[self.reached_basin] - 1
         regions = border_pairs(region_labels, self.distance_m)
         borders = self.basin_borders
         ra = self.region_of_basin[borders["a"]].astype(np.int64)
@@ -733,6 +738,10 @@ class Planner:
     def _walk_from_centre(self, region, target):
         # Basins from the region's representative to ``target``: one shortest
         # path tree per region over its own basins, kept for all its edges.
+        # Where the basin graph does not join them (the centre lies in a piece
+        # of free space apart from the passage, which clutter labelled with
+        # the region encloses), the walk is the passage's basin alone, and the
+        # path keeps only its points in the passage's piece of free space.
         source = int(self.representative[region - 1])
         for inside in (True, False):
             pred = self._tree(region, source, inside)
@@ -741,8 +750,7 @@ class Planner:
                 while walk[-1] != source:
                     walk.append(pred[walk[-1]][0])
                 return walk[::-1]
-        raise SegmapError(f"internal: basins {source} and {target} of region {region} "
-                          "do not connect")
+        return [target]
 
     def _tree(self, region, source, inside):
         # networkx's predecessors of a single-source Dijkstra: the first

@@ -19,33 +19,8 @@ from segmap.params import Params
 from segmap.paths import Planner, paths_record, routing_npz_bytes
 from segmap.writers import render_outputs, write_segmentation
 
+from freespace import assert_path_free, free_at
 from synthetic import box, office, walls_around, with_unknown_border
-
-
-def free_at(passable, rows, cols):
-    """Whether points lie in the closed square of some passable cell (obstacles are open)."""
-    rows, cols = np.asarray(rows, dtype=float), np.asarray(cols, dtype=float)
-    height, width = passable.shape
-    free = np.zeros(rows.shape, dtype=bool)
-    for dr in (-1e-9, 1e-9):
-        for dc in (-1e-9, 1e-9):
-            r = np.floor(rows + dr + 0.5).astype(int)
-            c = np.floor(cols + dc + 0.5).astype(int)
-            inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-            free |= inside & passable[np.clip(r, 0, height - 1), np.clip(c, 0, width - 1)]
-    return free
-
-
-def assert_path_free(passable, rows, cols, samples_per_cell=20):
-    """Every pose free, and every segment free at points sampled densely along it."""
-    rows, cols = np.asarray(rows, dtype=float), np.asarray(cols, dtype=float)
-    assert free_at(passable, rows, cols).all(), "a pose is in an obstacle"
-    for k in range(rows.size - 1):
-        length = np.hypot(rows[k + 1] - rows[k], cols[k + 1] - cols[k])
-        t = np.linspace(0.0, 1.0, max(2, int(length * samples_per_cell) + 2))
-        r = rows[k] + t * (rows[k + 1] - rows[k])
-        c = cols[k] + t * (cols[k + 1] - cols[k])
-        assert free_at(passable, r, c).all(), f"segment {k} crosses an obstacle"
 
 
 def distance_to_polyline(row, col, rows, cols):
@@ -63,9 +38,9 @@ def world_to_rows_cols(grid, poses):
     return grid.world_to_fractional_cell(poses[:, 0], poses[:, 1])
 
 
-def speckled_office():
+def speckled_office(resolution=0.05):
     """The office with clutter: single pixels and small tables inside the rooms."""
-    grid = with_unknown_border(office())
+    grid = with_unknown_border(office(resolution))
     cells = grid.cells.copy()
     rng = np.random.default_rng(7)
     free = np.flatnonzero(cells.ravel() == FREE)
@@ -284,6 +259,65 @@ def test_unreachable_points_are_refused():
     with pytest.raises(SegmapError, match="do not connect"):
         planner.route(left, right)
     assert planner.route(right, grid.cell_to_world(100, 380)).length_m > 0
+
+
+def table_with_a_hole():
+    """A room with a round table (clutter) whose middle the scan saw as free: a pocket
+    of free space labelled with the room that no free path reaches."""
+    cells = np.full((160, 200), FREE, dtype=np.uint8)
+    walls_around(cells, 3)
+    rows, cols = np.mgrid[:160, :200]
+    cells[(rows - 80) ** 2 + (cols - 100) ** 2 <= 10 ** 2] = OCCUPIED
+    cells[86:88, 104:106] = FREE
+    return OccupancyGrid(cells, 0.05)
+
+
+def test_a_pocket_inside_clutter_is_refused_as_not_connected():
+    # The mean-shift looks through clutter, so the pocket's working cell is on
+    # convergence paths and its pose lies in the pocket: the planner used to
+    # stop there with "internal: no free path between (86.5, 104.5) and ...".
+    segmentation = segment(table_with_a_hole(), Params())
+    grid = segmentation.grid
+    assert (segmentation.labels[86:88, 104:106] > 0).all()
+    render_outputs(segmentation, include_timings=False)
+    planner = Planner.from_segmentation(segmentation)
+    for cell in ((86, 104), (87, 105)):
+        with pytest.raises(SegmapError, match="parts of the free space that do not connect"):
+            planner.route(grid.cell_to_world(*cell), grid.cell_to_world(20, 20))
+    route = planner.route(grid.cell_to_world(75, 80), grid.cell_to_world(85, 120))
+    assert_path_free(segmentation.passable, route.rows, route.cols)
+
+
+def test_free_space_that_no_region_holds_still_carries_a_route():
+    # Two rooms joined only by a gap narrower than sliver_width, which belongs
+    # to no region: the basin graph does not join them, the free space does.
+    cells = np.full((120, 241), FREE, dtype=np.uint8)
+    walls_around(cells, 3)
+    box(cells, 0, 90, 120, 151)
+    box(cells, 58, 90, 60, 151, FREE)
+    segmentation = segment(OccupancyGrid(cells, 0.05), Params())
+    assert (segmentation.labels[58:60, 100:140] == 0).any()
+    planner = Planner.from_segmentation(segmentation)
+    grid = segmentation.grid
+    start, goal = grid.cell_to_world(60, 50), grid.cell_to_world(60, 190)
+    route = planner.route(start, goal)
+    assert_path_free(segmentation.passable, route.rows, route.cols)
+    assert route.regions == [segmentation.labels[60, 50], segmentation.labels[60, 190]]
+    assert route.poses[0] == pytest.approx(start) and route.poses[-1] == pytest.approx(goal)
+
+
+@pytest.mark.parametrize("make", [office, lambda resolution: speckled_office(resolution)])
+def test_every_basin_border_has_an_edge_path_at_the_working_resolution(make):
+    # At the working resolution the working cells are the map's cells; cells
+    # the fill gave a basin have no convergence chain and must not seed the
+    # descent, or their borders get no edge path and a region's basins may
+    # not connect ("internal: basins i and j of region k do not connect").
+    segmentation = segment(make(resolution=0.1), Params())
+    assert segmentation.working.factor == 1
+    planner = Planner.from_segmentation(segmentation)
+    assert planner.basin_graph.number_of_edges() == planner.basin_borders["a"].size > 0
+    assert np.isfinite(planner.border_length).all()
+    assert len(paths_record(segmentation, planner)["edges"]) == len(planner.region_crossings())
 
 
 # -- the output folder ------------------------------------------------------------------

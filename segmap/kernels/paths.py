@@ -366,10 +366,16 @@ def descent_field(passable, labels, seed, distance):
     cells) that settles cells by decreasing bottleneck clearance (the least
     ``distance`` on the way), and by length among equal bottlenecks, so a
     path through a doorway keeps to its middle instead of grazing a jamb as
-    the plain shortest path would. A labelled cell is entered only from a cell of its own label, so
-    the path of a cell the fill labelled stays in its basin; an unlabelled
-    passable cell is entered from anywhere and takes the basin that reaches
-    it first.
+    the plain shortest path would. A labelled cell is entered only from a
+    cell of its own label, so the path of a cell the fill labelled stays in
+    its basin; an unlabelled passable cell is entered from anywhere and takes
+    the basin that reaches it first.
+
+    A basin's free cells can lie in pieces that only its clutter joins (the
+    mean-shift and the fill look through clutter): a second search then
+    reaches the pieces no seed of their basin reaches, from any reached
+    cell, as it reaches unlabelled cells, so every labelled free cell
+    connected to a seed gets a path, into the basin that reaches it.
 
     Parameters
     ----------
@@ -388,7 +394,8 @@ def descent_field(passable, labels, seed, distance):
     root : ndarray of int64, shape (H * W,)
         The seed each path ends at (itself on a seed), -1 where unreached.
     basin : ndarray of int32, shape (H * W,)
-        The basin reached, -1 where unreached.
+        The basin reached (the cell's own label but in pieces of the second
+        search), -1 where unreached.
     length : ndarray of float64, shape (H * W,)
         Path length in cells (``inf`` where unreached).
     lowest : ndarray of float64, shape (H * W,)
@@ -418,6 +425,35 @@ def descent_field(passable, labels, seed, distance):
             if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] and not seed[rr, cc]:
                 heapq.heappush(heap, (-lowest[i], 0.0, np.int64(i)))
                 break
+    _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
+             np.zeros(n, dtype=np.bool_), False)
+    # The second search, from the reached cells next to labelled free cells
+    # still unreached; cells reached by the first keep their paths.
+    fixed = root >= 0
+    for i in range(n):
+        if not fixed[i]:
+            continue
+        r = i // width
+        c = i - r * width
+        for k in range(8):
+            rr = r + _NEIGHBOUR_ROWS[k]
+            cc = c + _NEIGHBOUR_COLS[k]
+            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] \
+                    and not fixed[rr * width + cc]:
+                heapq.heappush(heap, (-lowest[i], length[i], np.int64(i)))
+                break
+    if len(heap) > 0:
+        _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
+                 fixed, True)
+    return parent, root, basin, length, lowest
+
+
+@njit(cache=True)
+def _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest, fixed,
+             any_label):
+    # The search of descent_field from the cells on the heap; ``fixed`` cells
+    # are not entered, and ``any_label`` enters labelled cells from any basin.
+    height, width = passable.shape
     while len(heap) > 0:
         key, d, i = heapq.heappop(heap)
         if -key < lowest[i] or (-key == lowest[i] and d > length[i]):
@@ -431,9 +467,11 @@ def descent_field(passable, labels, seed, distance):
                 continue
             if not passable[rr, cc] or seed[rr, cc]:
                 continue
-            if labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
-                continue
             j = rr * width + cc
+            if fixed[j]:
+                continue
+            if not any_label and labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
+                continue
             nd = d + _NEIGHBOUR_COSTS[k]
             nb = min(lowest[i], distance[rr, cc])
             if nb > lowest[j] or (nb == lowest[j] and nd < length[j]):
@@ -443,7 +481,6 @@ def descent_field(passable, labels, seed, distance):
                 root[j] = root[i]
                 basin[j] = basin[i]
                 heapq.heappush(heap, (-nb, nd, np.int64(j)))
-    return parent, root, basin, length, lowest
 
 
 @njit(cache=True)
