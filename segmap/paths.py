@@ -40,9 +40,10 @@ import numpy as np
 
 from .borders import border_pairs
 from .errors import SegmapError
+from .grid import FREE, OCCUPIED
 from .io import image_origin
-from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
-                            follow_parents, point_clearances, point_components,
+from .kernels.paths import (chain_measures, chain_of, descent_field, descent_seeds, drop_collinear,
+                            follow_parents, free_components, point_clearances, point_components,
                             polyline_clearances, pull_keeping_clearance, shared_tail,
                             widest_cell_path)
 
@@ -220,34 +221,23 @@ class Planner:
 
     def _prepare(self):
         self.alive = self.region_of_basin > 0
-        basin = self.basin_labels
-        # One spare entry, so a map without basins indexes it safely.
-        alive = np.append(self.alive, False)
-        live_labels = np.where((basin >= 0) & alive[np.maximum(basin, 0)], basin, -1)
-        self.live_labels = np.ascontiguousarray(live_labels, dtype=np.int32)
-        self.component = free_components(self.passable)
-        self.working_of_map = self._working_index_of_map_cells()
         # The descent starts from the map cells of working cells that have a
         # convergence chain in a live basin, the basin of the map cell itself:
         # a working cell can carry a basin without a chain (cells the
         # segmentation gave a basin afterwards), and a cell that a region kept
         # whole gave to another basin is reached by that basin's descent.
-        working = self.working_of_map
-        working_basin = self.basin_of_cell[working].reshape(self.grid.shape)
-        chained = (self.steps[working] >= 0).reshape(self.grid.shape)
-        seed = (self.passable & chained & (working_basin >= 0)
-                & alive[np.maximum(working_basin, 0)] & (self.live_labels == working_basin))
+        self.live_labels, seed = descent_seeds(self.basin_labels, self.alive, self.basin_of_cell,
+                                               self.steps, self.passable, self.factor,
+                                               self.working_shape[1])
+        self.component = free_components(self.passable)
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(
-            self.passable, self.live_labels, np.ascontiguousarray(seed), self.distance_m)
+            self.passable, self.live_labels, seed, self.distance_m)
         # The basin each free cell's descent reaches: its own, but in the
         # pieces of a basin that only clutter joins to its seeds. Basins
         # border each other where these touch, so every border has an edge path.
         self.reached_basin = self.descent_basin.reshape(self.grid.shape)
-        self.chain_length, self.chain_lowest = chain_measures(
-            self.next_cell, self.steps, self.pose_rows, self.pose_cols,
-            self.passable, self.distance_m, self.working_shape[1], float(self.factor))
         self.basin_graph = self._basin_graph()
         self._crossings = None
         self._edge_paths = {}
@@ -256,11 +246,10 @@ class Planner:
         self._trees = {}
         self._inside = None
 
-    def _working_index_of_map_cells(self):
-        height, width = self.grid.shape
-        rows = np.arange(height) // self.factor
-        cols = np.arange(width) // self.factor
-        return (rows[:, None] * self.working_shape[1] + cols[None, :]).ravel()
+    def _working_of(self, cells):
+        # The working cell of each flat map cell.
+        rows, cols = np.divmod(np.asarray(cells, dtype=np.int64), self.grid.shape[1])
+        return (rows // self.factor) * self.working_shape[1] + cols // self.factor
 
     def _working_poses(self):
         # A working cell's pose is its centre. Where that point is not free
@@ -307,7 +296,7 @@ class Planner:
         reached = roots >= 0
         roots = np.where(reached, roots, 0)
         width = self.grid.shape[1]
-        working = self.working_of_map[roots]
+        working = self._working_of(roots)
         root_r, root_c = np.divmod(roots, width)
         hop = np.hypot(self.pose_rows[working] - root_r, self.pose_cols[working] - root_c)
         hop = np.where(np.isnan(hop), 0.0, hop)
@@ -329,6 +318,12 @@ class Planner:
         self._edges = []
         if borders["a"].size == 0:
             return graph
+        # The convergence paths of the borders' seeds are measured, and only those.
+        roots = self.descent_root[np.concatenate([borders["cell_a"], borders["cell_b"]])]
+        self.chain_length, self.chain_lowest = chain_measures(
+            self.next_cell, self.steps, self.pose_rows, self.pose_cols, self.passable,
+            self.distance_m, self.working_shape[1], float(self.factor),
+            np.unique(self._working_of(roots[roots >= 0])))
         len_a, low_a = self._ascent_measures(borders["cell_a"])
         len_b, low_b = self._ascent_measures(borders["cell_b"])
         width = self.grid.shape[1]
@@ -360,7 +355,7 @@ class Planner:
         width = self.grid.shape[1]
         cells = follow_parents(self.descent_parent, cell)
         rows, cols = np.divmod(cells, width)
-        chain = chain_of(self.next_cell, self.steps, self.working_of_map[cells[-1]])
+        chain = chain_of(self.next_cell, self.steps, int(self._working_of(cells[-1:])[0]))
         # The descent, pulled taut up to the first pose of the chain (or, when
         # that working cell has no pose, up to its last cell).
         head_r = np.append(rows.astype(np.float64), self.pose_rows[chain[0]])
@@ -802,14 +797,6 @@ class Planner:
         return row * self.grid.shape[1] + col
 
 
-def free_components(passable):
-    """The 8-connected components of free space: 1, 2, ... per passable cell, 0 elsewhere."""
-    from scipy import ndimage
-
-    labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
-    return np.ascontiguousarray(labels, dtype=np.int32)
-
-
 def _xy(point):
     return ", ".join(f"{float(v):g}" for v in point)
 
@@ -952,9 +939,10 @@ def _read_record(folder):
 
 
 def _passable(grid, params):
-    from .api import passable_cells
-
-    return passable_cells(grid, params)
+    # As segmap.api.passable_cells, without importing the segmentation stages.
+    if params.unknown == "free":
+        return grid.cells != OCCUPIED
+    return grid.cells == FREE
 
 
 def distance_to_obstacles_m(passable, resolution):

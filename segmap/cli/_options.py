@@ -1,4 +1,7 @@
-"""Command-line options shared by every command that loads maps.
+"""Command-line options shared by the commands: loading maps, and choosing parameters.
+
+Kept apart from the commands so that one command's module does not import
+another's (``segmap path --segmentation`` needs none of the segmentation).
 
 A command takes them with :func:`map_loading_options` and hands them on with
 :func:`load_options_from`::
@@ -11,9 +14,12 @@ A command takes them with :func:`map_loading_options` and hands them on with
             grid = load_map(path, **load_options_from(options))
 """
 
+from pathlib import Path
+
 import click
 
 from ..io import COMPARISONS, DEFAULT_CROP_MARGIN, DEFAULT_MAX_CELLS
+from ..params import UNKNOWN_POLICIES, resolve_params
 
 LOADER_OPTION_NAMES = ("resolution", "free_above", "comparison", "crop", "crop_margin", "max_cells")
 
@@ -77,3 +83,25 @@ def load_options_from(options):
         Only the loader's options, ready for ``load_map(path, **kwargs)``.
     """
     return {name: options[name] for name in LOADER_OPTION_NAMES if name in options}
+
+
+def parameter_options(func):
+    """``-c CONFIG``, ``--set key=value`` and ``--unknown``, shared by the commands that segment.
+
+    The command receives ``config``, ``assignments`` and ``unknown``; it turns
+    them into parameters with :func:`params_from_options`.
+    """
+    func = click.option("--unknown", type=click.Choice(UNKNOWN_POLICIES), default=None,
+                        help="How unknown cells count: as obstacles (the default, as in the "
+                             "paper) or as free space. Same as --set unknown=...")(func)
+    func = click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE",
+                        help="Override one parameter (repeatable), e.g. --set bandwidth=2.0.")(func)
+    func = click.option("-c", "--config", type=click.Path(dir_okay=False, path_type=Path),
+                        help="YAML preset of parameters (see configs/).")(func)
+    return func
+
+
+def params_from_options(config, assignments, unknown=None):
+    """The parameters that ``-c``, ``--set`` and ``--unknown`` ask for."""
+    extra = (f"unknown={unknown}",) if unknown else ()
+    return resolve_params(config, tuple(assignments) + extra)

@@ -7,8 +7,8 @@ import click
 
 from ..batch import FAILED, INDEX_HTML, OK, SKIPPED, run_batch
 from . import reports_errors
-from ._options import load_options_from, map_loading_options
-from .segment import parameter_options, params_from_options
+from ._options import (load_options_from, map_loading_options, parameter_options,
+                       params_from_options)
 
 EXIT_MAP_FAILED = 1
 

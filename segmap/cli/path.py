@@ -5,14 +5,13 @@ from pathlib import Path
 
 import click
 
-from ..api import segment
 from ..errors import SegmapError
 from ..io import load_map
 from ..paths import COSTS, Planner
 from ..writers import write_text
 from . import reports_errors
-from ._options import load_options_from, map_loading_options
-from .segment import parameter_options, params_from_options
+from ._options import (load_options_from, map_loading_options, parameter_options,
+                       params_from_options)
 
 
 @click.command("path")
@@ -48,6 +47,10 @@ def command(map_path, start, goal, output, config, assignments, unknown, folder,
                               "drop -c/--set or drop --segmentation")
         planner = Planner.from_folder(folder, grid)
     else:
+        # Imported here: with --segmentation the segmentation stages (and SciPy)
+        # are not needed, which saves most of the process's start.
+        from ..api import segment
+
         planner = Planner.from_segmentation(segment(grid, params_from_options(config, assignments, unknown)))
     route = planner.route(start, goal, cost=cost, through_modes=through_modes)
     text = json.dumps(route.to_dict(start, goal), allow_nan=False)

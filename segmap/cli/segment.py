@@ -5,32 +5,10 @@ from pathlib import Path
 import click
 
 from ..errors import SegmapError
-from ..params import UNKNOWN_POLICIES, resolve_params
 from ..pipeline import map_stem, segment_map
 from . import reports_errors
-from ._options import load_options_from, map_loading_options
-
-
-def parameter_options(func):
-    """``-c CONFIG``, ``--set key=value`` and ``--unknown``, shared by the commands that segment.
-
-    The command receives ``config``, ``assignments`` and ``unknown``; it turns
-    them into parameters with :func:`params_from_options`.
-    """
-    func = click.option("--unknown", type=click.Choice(UNKNOWN_POLICIES), default=None,
-                        help="How unknown cells count: as obstacles (the default, as in the "
-                             "paper) or as free space. Same as --set unknown=...")(func)
-    func = click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE",
-                        help="Override one parameter (repeatable), e.g. --set bandwidth=2.0.")(func)
-    func = click.option("-c", "--config", type=click.Path(dir_okay=False, path_type=Path),
-                        help="YAML preset of parameters (see configs/).")(func)
-    return func
-
-
-def params_from_options(config, assignments, unknown=None):
-    """The parameters that ``-c``, ``--set`` and ``--unknown`` ask for."""
-    extra = (f"unknown={unknown}",) if unknown else ()
-    return resolve_params(config, tuple(assignments) + extra)
+from ._options import (load_options_from, map_loading_options, parameter_options,
+                       params_from_options)
 
 
 @click.command("segment")

@@ -249,65 +249,123 @@ def chain_of(next_cell, steps, start):
 
 
 @njit(cache=True)
-def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor):
-    """Length (map cells) and least clearance of every working cell's convergence path.
+def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor,
+                   cells):
+    """Length (map cells) and least clearance of the convergence paths of ``cells``.
 
-    Cells are taken in increasing number of steps (a counting sort), so each
-    successor is done before the cells that step onto it. Lengths run between
-    working cell centres (``safe_width`` working cells a row, ``factor`` map
-    cells each); clearances between poses, NaN poses skipped. Cells without a
-    basin get length ``inf`` and clearance -1.
+    Each path is followed up to its mode, or to a cell already measured, and
+    measured back down from there, so every working cell on the paths of
+    ``cells`` is measured once: the work is that of the cells the paths pass,
+    not of the whole working grid. Lengths run between working cell centres
+    (``safe_width`` working cells a row, ``factor`` map cells each);
+    clearances between poses, NaN poses skipped.
 
-    One thread: a level of cells is too little work for a parallel loop of
-    its own, and on a machine whose other core is busy the hundred or so
-    parallel loops of one call took ten times as long as this single pass.
+    Returns
+    -------
+    length, lowest : ndarray of float64, shape next_cell.shape
+        Measured on the paths of ``cells``; elsewhere, and for cells without
+        a basin, length ``inf`` and clearance -1.
     """
     n = next_cell.shape[0]
     length = np.full(n, np.inf)
     lowest = np.full(n, -1.0)
-    top = -1
+    done = np.zeros(n, dtype=np.bool_)
+    top = 0
     for i in range(n):
         if steps[i] > top:
             top = steps[i]
-    if top < 0:
-        return length, lowest
-    first = np.zeros(top + 2, dtype=np.int64)
-    for i in range(n):
-        if steps[i] >= 0:
-            first[steps[i] + 1] += 1
-    for s in range(top + 1):
-        first[s + 1] += first[s]
-    order = np.empty(first[top + 1], dtype=np.int64)
-    slot = first[:-1].copy()
-    for i in range(n):
-        s = steps[i]
-        if s >= 0:
-            order[slot[s]] = i
-            slot[s] += 1
+    stack = np.empty(top + 2, dtype=np.int64)
     farthest = distance.max() if distance.size else 0.0
-    for k in range(order.shape[0]):
-        cell = order[k]
-        nxt = next_cell[cell]
-        # A cell without a pose (NaN: inside clutter) adds no clearance.
-        posed = not np.isnan(pose_rows[cell])
-        here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
-            if posed else np.inf
-        if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1:
-            # A mode, or a chain the successors do not carry on (then it ends here).
-            length[cell] = 0.0
-            lowest[cell] = here if posed else farthest
+    for start in cells:
+        if start < 0 or steps[start] < 0 or done[start]:
             continue
-        dr = float(nxt // safe_width - cell // safe_width)
-        dc = float(nxt % safe_width - cell % safe_width)
-        step = here
-        if posed and not np.isnan(pose_rows[nxt]):
-            step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
-                                     pose_rows[nxt], pose_cols[nxt])
-            if step < 0.0:
-                step = here
-        length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
-        lowest[cell] = min(lowest[nxt], step)
+        m = 0
+        cell = start
+        while True:
+            stack[m] = cell
+            m += 1
+            nxt = next_cell[cell]
+            if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1 or done[nxt] \
+                    or m == stack.shape[0]:
+                break
+            cell = nxt
+        for k in range(m - 1, -1, -1):
+            cell = stack[k]
+            nxt = next_cell[cell]
+            done[cell] = True
+            # A cell without a pose (NaN: inside clutter) adds no clearance.
+            posed = not np.isnan(pose_rows[cell])
+            here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
+                if posed else np.inf
+            if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1 or not done[nxt]:
+                # A mode, or a chain the successors do not carry on (then it ends here).
+                length[cell] = 0.0
+                lowest[cell] = here if posed else farthest
+                continue
+            dr = float(nxt // safe_width - cell // safe_width)
+            dc = float(nxt % safe_width - cell % safe_width)
+            step = here
+            if posed and not np.isnan(pose_rows[nxt]):
+                step = segment_clearance(passable, distance, pose_rows[cell], pose_cols[cell],
+                                         pose_rows[nxt], pose_cols[nxt])
+                if step < 0.0:
+                    step = here
+            length[cell] = factor * np.sqrt(dr * dr + dc * dc) + length[nxt]
+            lowest[cell] = min(lowest[nxt], step)
     return length, lowest
+
+
+@njit(cache=True)
+def free_components(passable):
+    """The 8-connected components of the passable cells: 1, 2, ... in raster
+    order of their first cell, 0 on cells that are not passable.
+
+    A union-find over each cell's earlier neighbours, then one relabelling
+    pass; the same labels as ``scipy.ndimage.label`` with a full 3 x 3
+    structure.
+    """
+    height, width = passable.shape
+    n = height * width
+    parent = np.arange(n).astype(np.int32)
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c]:
+                continue
+            i = r * width + c
+            for dr, dc in ((0, -1), (-1, -1), (-1, 0), (-1, 1)):
+                rr = r + dr
+                cc = c + dc
+                if 0 <= rr and 0 <= cc < width and passable[rr, cc]:
+                    a = _find32(parent, i)
+                    b = _find32(parent, rr * width + cc)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+    labels = np.zeros((height, width), dtype=np.int32)
+    count = 0
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c]:
+                continue
+            i = r * width + c
+            root = _find32(parent, i)
+            if root == i:
+                count += 1
+                labels[r, c] = count
+            else:
+                labels[r, c] = labels[root // width, root % width]
+    return labels
+
+
+@njit(cache=True)
+def _find32(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
 
 
 @njit(cache=True)
@@ -359,6 +417,45 @@ def shared_tail(a, b):
 
 # -- searches over map cells --------------------------------------------------
 @njit(cache=True)
+def descent_seeds(basin_labels, alive, basin_of_cell, steps, passable, factor, working_width):
+    """The live basin of each map cell, and the cells :func:`descent_field` starts from.
+
+    Parameters
+    ----------
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each map cell, -1 for none.
+    alive : ndarray of bool, shape (n_basins,)
+        Basins that belong to a region.
+    basin_of_cell, steps : ndarray, shape (n_working,)
+        The mean-shift's basin and steps to the mode of each working cell.
+    passable : ndarray of bool, shape (H, W)
+    factor, working_width : int
+        Map cells per working cell, working cells per row.
+
+    Returns
+    -------
+    live : ndarray of int32, shape (H, W)
+        The cell's basin where it is alive, -1 elsewhere.
+    seed : ndarray of bool, shape (H, W)
+        Passable cells of a live basin whose working cell has a convergence
+        chain (steps >= 0) in that same basin.
+    """
+    height, width = basin_labels.shape
+    live = np.full((height, width), -1, dtype=np.int32)
+    seed = np.zeros((height, width), dtype=np.bool_)
+    for r in range(height):
+        base = (r // factor) * working_width
+        for c in range(width):
+            b = basin_labels[r, c]
+            if b < 0 or not alive[b]:
+                continue
+            live[r, c] = b
+            w = base + c // factor
+            seed[r, c] = passable[r, c] and steps[w] >= 0 and basin_of_cell[w] == b
+    return live, seed
+
+
+@njit(cache=True)
 def descent_field(passable, labels, seed, distance):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
 
@@ -389,9 +486,9 @@ def descent_field(passable, labels, seed, distance):
 
     Returns
     -------
-    parent : ndarray of int64, shape (H * W,)
+    parent : ndarray of int32, shape (H * W,)
         Next cell towards the seeds (flat index), -1 on seeds and unreached cells.
-    root : ndarray of int64, shape (H * W,)
+    root : ndarray of int32, shape (H * W,)
         The seed each path ends at (itself on a seed), -1 where unreached.
     basin : ndarray of int32, shape (H * W,)
         The basin reached (the cell's own label but in pieces of the second
@@ -403,45 +500,52 @@ def descent_field(passable, labels, seed, distance):
     """
     height, width = passable.shape
     n = height * width
-    parent = np.full(n, -1, dtype=np.int64)
-    root = np.full(n, -1, dtype=np.int64)
+    parent = np.full(n, -1, dtype=np.int32)
+    root = np.full(n, -1, dtype=np.int32)
     basin = np.full(n, -1, dtype=np.int32)
     length = np.full(n, np.inf)
     lowest = np.full(n, -1.0)
     heap = [(0.0, 0.0, np.int64(0))]
     heap.pop()
-    for i in range(n):
-        r = i // width
-        c = i - r * width
-        if not seed[r, c]:
-            continue
-        root[i] = i
-        basin[i] = labels[r, c]
-        length[i] = 0.0
-        lowest[i] = distance[r, c]
-        for k in range(8):
-            rr = r + _NEIGHBOUR_ROWS[k]
-            cc = c + _NEIGHBOUR_COLS[k]
-            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] and not seed[rr, cc]:
-                heapq.heappush(heap, (-lowest[i], 0.0, np.int64(i)))
-                break
+    for r in range(height):
+        for c in range(width):
+            if seed[r, c]:
+                i = r * width + c
+                root[i] = i
+                basin[i] = labels[r, c]
+                length[i] = 0.0
+                lowest[i] = distance[r, c]
+    # The search starts from the seeds next to free cells that are not seeds
+    # (most free cells are seeds, and most seeds have only seeds around them).
+    queued = np.zeros(n, dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c] or seed[r, c]:
+                continue
+            for k in range(8):
+                rr = r + _NEIGHBOUR_ROWS[k]
+                cc = c + _NEIGHBOUR_COLS[k]
+                if 0 <= rr < height and 0 <= cc < width and seed[rr, cc] \
+                        and not queued[rr * width + cc]:
+                    queued[rr * width + cc] = True
+                    heapq.heappush(heap, (-distance[rr, cc], 0.0, np.int64(rr * width + cc)))
+    queued[:] = False
     _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
-             np.zeros(n, dtype=np.bool_), False)
+             queued, False)
     # The second search, from the reached cells next to labelled free cells
-    # still unreached; cells reached by the first keep their paths.
+    # still unreached; cells reached by the first keep their paths. Most maps
+    # have no such cell, and then no second search.
     fixed = root >= 0
-    for i in range(n):
-        if not fixed[i]:
-            continue
-        r = i // width
-        c = i - r * width
-        for k in range(8):
-            rr = r + _NEIGHBOUR_ROWS[k]
-            cc = c + _NEIGHBOUR_COLS[k]
-            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] \
-                    and not fixed[rr * width + cc]:
-                heapq.heappush(heap, (-lowest[i], length[i], np.int64(i)))
-                break
+    for r in range(height):
+        for c in range(width):
+            if fixed[r * width + c] or not passable[r, c] or labels[r, c] < 0:
+                continue
+            for k in range(8):
+                rr = r + _NEIGHBOUR_ROWS[k]
+                cc = c + _NEIGHBOUR_COLS[k]
+                j = rr * width + cc
+                if 0 <= rr < height and 0 <= cc < width and fixed[j]:
+                    heapq.heappush(heap, (-lowest[j], length[j], np.int64(j)))
     if len(heap) > 0:
         _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
                  fixed, True)
