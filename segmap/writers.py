@@ -249,28 +249,43 @@ def _is_plain(value):
 
 
 def render_outputs(segmentation, include_timings=True):
-    """Every output file of a segmentation, as ``{file name: bytes}``, in writing order."""
+    """Every output file of a segmentation, as ``{file name: bytes}``, in writing order.
+
+    The images and routing.npz are encoded on a second thread while this one
+    builds the planner, the graph and the outlines: Pillow and zlib let go of
+    the interpreter while they compress, so on a machine with a free core
+    most of their time is hidden. Each file is computed on its own, so the
+    bytes are the same either way.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        images = pool.submit(_images, segmentation)
+        routing = pool.submit(routing_npz_bytes, segmentation)
+        # The graph, the edge paths and what `segmap path --segmentation`
+        # reloads all come from one planner, built once here.
+        planner = Planner.from_segmentation(segmentation)
+        graphml = graphml_bytes(topological_graph(segmentation, planner))
+        geojson = geojson_bytes(segmentation)
+        paths = paths_json_bytes(segmentation, planner)
+        files = {**images.result(), "graph.graphml": graphml, "regions.geojson": geojson,
+                 "paths.json": paths, "routing.npz": routing.result()}
+    # Written last, so its presence means the folder is complete.
+    record = segmentation_record(segmentation, include_timings)
+    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
+    return files
+
+
+def _images(segmentation):
+    # labels.png, regions.png and overlay.png, in the original image's frame.
     grid = segmentation.grid
     labels = segmentation.labels_in_image_frame()
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
     row0, col0 = grid.offset
     centres = [(r.row + row0, r.col + col0) for r in segmentation.regions]
-    files = {
-        "labels.png": labels_png(labels),
-        "regions.png": png_bytes(regions_rgb(labels, cells)),
-        "overlay.png": png_bytes(overlay_rgb(labels, cells, centres)),
-    }
-    # The graph, the edge paths and what `segmap path --segmentation` reloads
-    # all come from one planner, built once here.
-    planner = Planner.from_segmentation(segmentation)
-    files["graph.graphml"] = graphml_bytes(topological_graph(segmentation, planner))
-    files["regions.geojson"] = geojson_bytes(segmentation)
-    files["paths.json"] = paths_json_bytes(segmentation, planner)
-    files["routing.npz"] = routing_npz_bytes(segmentation)
-    # Written last, so its presence means the folder is complete.
-    record = segmentation_record(segmentation, include_timings)
-    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
-    return files
+    return {"labels.png": labels_png(labels),
+            "regions.png": png_bytes(regions_rgb(labels, cells)),
+            "overlay.png": png_bytes(overlay_rgb(labels, cells, centres))}
 
 
 def write_segmentation(segmentation, folder, include_timings=True):

@@ -51,7 +51,7 @@ def _owner(vertex, direction, width):
     return r, c              # south: the left side of (r, c)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def label_outlines(labels):
     """The boundary rings of every positive label, each a simple closed polyline.
 

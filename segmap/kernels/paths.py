@@ -9,6 +9,9 @@ or through the corner two passable cells share, which is exactly the
 
 Searches run over 8-neighbours with steps of 1 and sqrt(2) cells and break
 ties by cell index, so every result is the same whatever the thread count.
+The kernels that sweep the whole map release the interpreter (``nogil``), so
+the images encoded on another thread while the planner is built
+(:func:`segmap.writers.render_outputs`) are not held up by them.
 """
 
 import heapq
@@ -248,7 +251,7 @@ def chain_of(next_cell, steps, start):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor,
                    cells):
     """Length (map cells) and least clearance of the convergence paths of ``cells``.
@@ -315,7 +318,7 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, s
     return length, lowest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def free_components(passable):
     """The 8-connected components of the passable cells: 1, 2, ... in raster
     order of their first cell, 0 on cells that are not passable.
@@ -326,20 +329,24 @@ def free_components(passable):
     """
     height, width = passable.shape
     n = height * width
-    parent = np.arange(n).astype(np.int32)
+    parent = np.arange(n, dtype=np.int32)
     for r in range(height):
         for c in range(width):
             if not passable[r, c]:
                 continue
             i = r * width + c
-            for dr, dc in ((0, -1), (-1, -1), (-1, 0), (-1, 1)):
-                rr = r + dr
-                cc = c + dc
-                if 0 <= rr and 0 <= cc < width and passable[rr, cc]:
-                    a = _find32(parent, i)
-                    b = _find32(parent, rr * width + cc)
-                    if a != b:
-                        parent[max(a, b)] = min(a, b)
+            # Neighbours already seen that touch each other are joined already:
+            # the cell above joins the ones beside it, the one to the left the
+            # one above it.
+            if r > 0 and passable[r - 1, c]:
+                _union32(parent, i, i - width)
+                continue
+            if c > 0 and passable[r, c - 1]:
+                _union32(parent, i, i - 1)
+            elif r > 0 and c > 0 and passable[r - 1, c - 1]:
+                _union32(parent, i, i - width - 1)
+            if r > 0 and c + 1 < width and passable[r - 1, c + 1]:
+                _union32(parent, i, i - width + 1)
     labels = np.zeros((height, width), dtype=np.int32)
     count = 0
     for r in range(height):
@@ -354,6 +361,14 @@ def free_components(passable):
             else:
                 labels[r, c] = labels[root // width, root % width]
     return labels
+
+
+@njit(cache=True)
+def _union32(parent, a, b):
+    a = _find32(parent, a)
+    b = _find32(parent, b)
+    if a != b:
+        parent[max(a, b)] = min(a, b)
 
 
 @njit(cache=True)
@@ -416,7 +431,7 @@ def shared_tail(a, b):
 
 
 # -- searches over map cells --------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def descent_seeds(basin_labels, alive, basin_of_cell, steps, passable, factor, working_width):
     """The live basin of each map cell, and the cells :func:`descent_field` starts from.
 
@@ -455,7 +470,7 @@ def descent_seeds(basin_labels, alive, basin_of_cell, steps, passable, factor, w
     return live, seed
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def descent_field(passable, labels, seed, distance):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
 
@@ -603,7 +618,7 @@ def follow_parents(parent, start):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shortest_cell_path(passable, sources, targets, window):
     """A* over 8-neighbour passable cells from any source cell to any target cell.
 
@@ -624,7 +639,7 @@ def shortest_cell_path(passable, sources, targets, window):
     return _cell_search(passable, np.zeros(passable.shape), sources, targets, window, False)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def widest_cell_path(passable, distance, sources, targets, window):
     """Like :func:`shortest_cell_path`, but the path of highest bottleneck clearance
     (its least ``distance``), the shorter one among equal bottlenecks."""
