@@ -10,7 +10,8 @@ On the shared benchmark maps (bare images, ``--resolution 0.05
   included: seconds per map (best of 3; target <= 0.3 s);
 * libraries against hand-written code (issue 13, item 6): a hand-written
   replacement stays only where it saves at least a fifth of a typical map's
-  run, the per-map seconds of the line above. Measured here: the PNG images
+  run, the per-map seconds of the line above (a cost paid once per process
+  counts a tenth to each of the ten maps; the one-map process is shown too). Measured here: the PNG images
   by Pillow against a plain numpy + zlib encoder (kept below for the
   comparison only), and what networkx costs a run (its import, in a fresh
   process, and the searches the planner makes with it).
@@ -243,12 +244,14 @@ def main():
           f"{sum(r[4] for r in rows) // len(rows) // 1024} kB per map")
     imported = networkx_import_seconds()
     searches = statistics.median(networkx_search_seconds(s, args.repeats) for _, s in segmentations)
-    print(f"  networkx: import {imported * 1000:.0f} ms once per process "
-          f"({imported / len(paths) * 1000:.0f} ms per map over {len(paths)} maps), graph and "
-          f"searches {searches * 1000:.1f} ms per map; a hand-written graph saves at most the import, "
-          f"{imported / per_map:.0%} of one map's run -> "
-          f"{'hand-written pays' if imported >= fifth else 'networkx'}")
-
+    single = cli_seconds_per_map(paths[len(paths) // 2:len(paths) // 2 + 1])
+    per_map_cost = imported / len(paths)
+    print(f"  networkx: import {imported * 1000:.0f} ms once per process, basin graph and searches "
+          f"{searches * 1000:.1f} ms per map (median). A hand-written graph and Dijkstra save at most "
+          f"the import: {per_map_cost * 1000:.0f} ms per map over {len(paths)} maps in one process "
+          f"({per_map_cost / per_map:.0%} of a map's run), {imported * 1000:.0f} ms of a one-map process "
+          f"({single:.2f} s, {imported / single:.0%}) -> "
+          f"{'hand-written pays' if per_map_cost >= fifth else 'networkx'}")
 
 if __name__ == "__main__":
     main()
