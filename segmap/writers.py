@@ -166,8 +166,9 @@ def regions_rgb(labels, cells):
 def _lookup(table, labels, cells):
     # The colour of each pixel from a table of (n + 1) labels x 3 cell states
     # (FREE = 0, OCCUPIED = 1, UNKNOWN = 2), row ``label * 3 + state``.
-    # np.take along the rows is about three times as fast as fancy indexing.
-    index = labels.astype(np.intp)
+    # np.take along the rows is about three times as fast as fancy indexing;
+    # 32-bit indices halve the temporary of a large map.
+    index = labels.astype(np.int32)
     index *= 3
     index += cells
     return np.take(table, index, axis=0)

@@ -62,7 +62,7 @@ def label_outlines(labels):
 
     Returns
     -------
-    corners : ndarray of int64, shape (n, 2)
+    corners : ndarray of int32, shape (n, 2)
         Corner ``(R, C)`` of every ring vertex, ring after ring; only the
         corners where the boundary turns, each ring listed once round (not
         closed).
@@ -80,7 +80,7 @@ def label_outlines(labels):
     n_vertices = (height + 1) * (width + 1)
     # Pieces: union-find over 4-neighbours of equal label, the root of each
     # piece its first cell.
-    parent = np.arange(height * width)
+    parent = np.arange(height * width, dtype=np.int32)
     for r in range(height):
         for c in range(width):
             v = labels[r, c]
@@ -121,16 +121,18 @@ def label_outlines(labels):
                 present[bottom + 1] |= 2       # the right side, north from (r + 1, c + 1)
                 n_edges += 1
     remaining = present.copy()
-    corners = np.empty((n_edges, 2), dtype=np.int64)
-    starts = np.zeros(n_edges + 1, dtype=np.int64)
-    ring_label = np.empty(n_edges, dtype=np.int64)
-    ring_piece = np.empty(n_edges, dtype=np.int64)
-    ring_area = np.empty(n_edges, dtype=np.float64)
+    # Every ring has at least four edges and at most one corner per edge.
+    most_rings = n_edges // 4 + 1
+    corners = np.empty((n_edges, 2), dtype=np.int32)
+    starts = np.zeros(most_rings + 1, dtype=np.int64)
+    ring_label = np.empty(most_rings, dtype=np.int64)
+    ring_piece = np.empty(most_rings, dtype=np.int64)
+    ring_area = np.empty(most_rings, dtype=np.float64)
     n_rings = 0
     n_corners = 0
-    trace = np.empty(n_edges + 1, dtype=np.int64)
-    stack = np.empty(n_edges + 1, dtype=np.int64)
-    seen_at = np.full(n_vertices, -1, dtype=np.int64)
+    trace = np.empty(n_edges + 1, dtype=np.int32)
+    stack = np.empty(n_edges + 1, dtype=np.int32)
+    seen_at = np.full(n_vertices, -1, dtype=np.int32)
     for start in range(n_vertices):
         while remaining[start] != 0:
             first = 0
