@@ -13,10 +13,19 @@ labelled cell's *ascent* to its basin's mode.
   border, and the ascent of its neighbour on the other side: mode to mode
   through the passage.
 * A region edge: the region centre to the border basin inside the region
-  (along the region's own basins), the crossing, and on to the other centre.
+  (along the region's own basins; one shortest-path tree per region gives
+  all its edges), the crossing, and on to the other centre.
 * A route between two free points: the start's ascent, the basin edges of
   the best walk on the basin graph (by length, or by length over clearance),
-  and the goal's ascent reversed.
+  and the goal's ascent reversed. Points in parts of the free space that do
+  not connect have no route (a clean error); points that the free space
+  joins but the basin graph does not (through free space no region holds)
+  get the widest free path.
+
+A path lies in one 8-connected component of free space. The mean-shift and
+the fill look through clutter, so a chain can pass a working cell whose pose
+lies in a pocket of free space that clutter encloses; such points are left
+out of the path, and the repair below joins its neighbours.
 
 Every path is then cleaned: repeated and collinear points are dropped, and
 every segment is checked at the map's full resolution; a segment that is not
@@ -52,7 +61,8 @@ COSTS = ("length", "clearance")
 DECIMALS = 6
 ROUTING_FILE = "routing.npz"
 ROUTING_FORMAT = 2
-#: Cells around a segment that a repair searches first, before the whole map.
+#: Cells around a segment that a repair searches first; the margin doubles
+#: until the search finds a path.
 REPAIR_MARGIN = 24
 #: A segment whose least clearance is below this fraction of its two ends'
 #: is replaced by the widest free path between them.
