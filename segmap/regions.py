@@ -2,7 +2,7 @@
 
 A basin's working cells hold only free map cells, so its label is copied to
 every map cell inside them. With ``fill`` the remaining free cells take the
-label of the nearest basin through free space (a geodesic wavefront). Basins
+label of the basin whose wave reaches it first through free space, widest space first. Basins
 are then grouped into regions: small ones join the neighbour they share the
 longest border with, and isolated specks are dropped.
 """
@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .kernels.fill import clearance_fill, geodesic_fill
-from .kernels.labels import border_saddles, label_maxima, label_pieces
+from .kernels.fill import clearance_fill
+from .kernels.labels import border_saddles, label_maxima, label_pieces, nearest_cells
 
 
 @dataclass(frozen=True)
@@ -71,16 +71,14 @@ def basin_image(working, basin_of_cell, passable):
     return labels
 
 
-def fill_free_space(labels, passable, distance=None, levels_per_cell=4):
+def fill_free_space(labels, passable, distance, levels_per_cell=4):
     """Label every passable cell connected to a labelled one (in place); returns the count.
 
-    With ``distance`` (cells to the nearest obstacle) the widest space is
-    reached first, so labels meet at the narrowest point between them;
-    without, the wave is breadth-first.
+    The widest space is reached first (a watershed on ``distance``, cells
+    to the nearest obstacle), so labels meet at the narrowest point between
+    them: in doorways rather than half-way between their safe areas.
     """
     passable = np.ascontiguousarray(passable)
-    if distance is None:
-        return int(geodesic_fill(labels, passable))
     return int(clearance_fill(labels, passable, distance, levels_per_cell))
 
 
@@ -90,7 +88,7 @@ def largest_pieces(labels):
     Ties between pieces of one label go to the piece whose first cell comes
     first in raster order.
     """
-    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32))
+    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32, copy=False))
     if count == 0:
         return np.zeros(labels.shape, dtype=bool)
     flat = pieces.ravel()
@@ -106,18 +104,18 @@ def largest_pieces(labels):
     return largest[pieces]
 
 
-def keep_regions_whole(basin_labels, partition, fillable=None, distance=None):
+def keep_regions_whole(basin_labels, partition, fillable, distance):
     """Clear every piece of a region but its largest, then fill the cleared cells again (in place).
 
     A region is the cells of its basins, and a basin's cells need not touch
     one another at the map's resolution: a mean-shift step jumps over other
     basins' cells, and a safe working cell can hold free cells that clutter
     or a sliver cuts off. Such stray pieces of a region are given to the
-    regions around them by the same fill (widest space first with
-    ``distance``), which grows every region only from its own cells, so
+    regions around them by the same fill (widest space first), which grows
+    every region only from its own cells, so
     each region ends as one 8-connected piece; a cleared cell that no region
-    reaches again stays unlabelled, and so do all of them without
-    ``fillable`` (safe cells only, as in the paper).
+    reaches again stays unlabelled, and so do all of them when ``fillable``
+    is None (safe cells only, as in the paper).
 
     Returns
     -------
@@ -125,8 +123,11 @@ def keep_regions_whole(basin_labels, partition, fillable=None, distance=None):
         Number of cells cleared.
     """
     roots = partition.roots()
-    region = np.append(np.where(partition.dropped[roots], -1, roots), -1)[basin_labels]
-    stray = (region >= 0) & ~largest_pieces(region + 1)
+    region = np.append(np.where(partition.dropped[roots], -1, roots), -1).astype(np.int32)
+    region = region[basin_labels]
+    region += 1
+    stray = (region > 0) & ~largest_pieces(region)
+    del region
     cleared = int(np.count_nonzero(stray))
     if cleared:
         basin_labels[stray] = -1
@@ -254,35 +255,43 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     depend on how the regions were formed.
     """
     n_basins = mean_shift.n_basins
-    roots = partition.roots() if n_basins else np.zeros(0, dtype=np.int64)
-    alive_root = np.zeros(n_basins, dtype=bool)
-    if n_basins:
-        alive_root[np.unique(roots)] = True
-        alive_root &= ~partition.dropped
-    # The representative basin of a region is its densest mode.
-    mode_density = mean_shift.density[mean_shift.basin_mode] if n_basins else np.zeros(0)
-    members = {}
-    for basin in range(n_basins):
-        root = roots[basin]
-        if alive_root[root]:
-            members.setdefault(int(root), []).append(basin)
-    representatives = {root: max(group, key=lambda b: (mode_density[b], -b))
-                       for root, group in members.items()}
-    ordered = sorted(members, key=lambda root: mean_shift.basin_mode[representatives[root]])
-    region_of_basin = np.zeros(n_basins + 1, dtype=np.int32)  # index -1 (no basin) -> 0
-    for region_id, root in enumerate(ordered, start=1):
-        region_of_basin[members[root]] = region_id
+    roots = partition.roots()
+    # A region needs a free cell for its centre: one made of clutter alone is none.
+    free = (basin_labels >= 0) & (distance_m > 0)
+    free_cells = np.bincount(basin_labels[free], minlength=n_basins)
+    alive = ~partition.dropped[roots] & (np.bincount(roots, weights=free_cells,
+                                                     minlength=n_basins)[roots] > 0)
+    # The representative basin of a region is its densest mode (the lowest index among equals).
+    mode_density = mean_shift.density[mean_shift.basin_mode]
+    basins = np.flatnonzero(alive)
+    if basins.size == 0:
+        return (np.zeros(basin_labels.shape, dtype=np.int32), [],
+                np.zeros(n_basins, dtype=np.int32))
+    order = np.lexsort((basins, -mode_density[basins], roots[basins]))
+    grouped = basins[order]
+    group_root = roots[grouped]
+    first = np.r_[True, group_root[1:] != group_root[:-1]]
+    representative = grouped[first]
+    # Ids by the raster order of the representatives' modes.
+    by_mode = np.argsort(mean_shift.basin_mode[representative], kind="stable")
+    representative = representative[by_mode]
+    n_regions = representative.shape[0]
+    id_of_root = np.zeros(n_basins, dtype=np.int32)
+    id_of_root[roots[representative]] = np.arange(1, n_regions + 1, dtype=np.int32)
+    region_of_basin = np.append(np.where(alive, id_of_root[roots], 0), 0).astype(np.int32)
     labels = region_of_basin[basin_labels]  # -1 (no basin) picks the trailing 0
 
-    n_regions = len(ordered)
     n_cells = np.bincount(labels.ravel(), minlength=n_regions + 1)
     max_dist = label_maxima(distance_m, labels, n_regions)[1:]
     coarse_region = region_of_basin[mean_shift.basin_of_cell]
     max_clear = label_maxima(working.clearance.ravel(), coarse_region, n_regions)[1:]
+    centres = region_centre_cells(working, mean_shift.basin_mode[representative], distance_m,
+                                  labels)
+    members = np.split(grouped, np.flatnonzero(first)[1:])
+    members = [members[k] for k in by_mode]
     regions = []
-    for region_id, root in enumerate(ordered, start=1):
-        mode = mean_shift.basin_mode[representatives[root]]
-        row, col = clearest_cell_of(working, mode, distance_m, labels, region_id)
+    for region_id in range(1, n_regions + 1):
+        row, col = divmod(int(centres[region_id - 1]), labels.shape[1])
         x, y = grid.cell_to_world(row, col)
         regions.append(Region(
             id=region_id, row=float(row), col=float(col), x=float(x), y=float(y),
@@ -290,8 +299,8 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
             n_cells=int(n_cells[region_id]),
             max_clearance=float(max_clear[region_id - 1]),
             max_clearance_m=float(max_dist[region_id - 1]),
-            basins=tuple(int(b) for b in sorted(members[root]))))
-    return labels.astype(np.int32), regions, region_of_basin[:-1] if n_basins else region_of_basin[:0]
+            basins=tuple(sorted(int(b) for b in members[region_id - 1]))))
+    return labels.astype(np.int32, copy=False), regions, region_of_basin[:-1]
 
 
 def recount_cells(regions, labels, resolution):
@@ -301,21 +310,52 @@ def recount_cells(regions, labels, resolution):
                     area_m2=float(n_cells[region.id] * resolution ** 2)) for region in regions]
 
 
-def clearest_cell_of(working, mode, distance_m, labels, region_id):
-    """The region's map cell farthest from obstacles in (or nearest to) a working cell.
+def region_centre_cells(working, modes, distance_m, labels):
+    """The centre of each region: its free map cell farthest from obstacles in its mode's working cell.
 
-    The region centre is thereby always a free cell of the region, also where
-    clutter, which the mean-shift looks through, covers the mode's working cell.
+    Where the mode's working cell holds no free cell of the region (clutter,
+    which the mean-shift looks through, covers it, or a sliver), the
+    region's free cell nearest to the mode stands in, so a centre is always
+    a free cell of its region. One pass over the labelled cells for all regions.
+
+    Parameters
+    ----------
+    working : WorkingGrid
+    modes : ndarray of int64, shape (n_regions,)
+        Flat working-grid index of region ``k``'s mode at ``k - 1``.
+    distance_m : ndarray of float64
+        Distance of each map cell to the nearest obstacle (0 off free space).
+    labels : ndarray of int32
+        Region labels at the map's resolution.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_regions,)
+        Flat map index of each region's centre.
     """
-    factor = working.factor
-    mode_row, mode_col = divmod(int(mode), working.shape[1])
-    height, width = labels.shape
-    for margin in range(0, max(height, width) + 1, factor):
-        r0, c0 = max(mode_row * factor - margin, 0), max(mode_col * factor - margin, 0)
-        r1 = min(mode_row * factor + factor + margin, height)
-        c1 = min(mode_col * factor + factor + margin, width)
-        block = np.where(labels[r0:r1, c0:c1] == region_id, distance_m[r0:r1, c0:c1], -1.0)
-        if block.size and block.max() > 0:
-            r, c = np.unravel_index(int(np.argmax(block)), block.shape)
-            return float(r0 + r), float(c0 + c)
-    raise ValueError(f"region {region_id} has no free cell")
+    factor, (height, width) = working.factor, labels.shape
+    n = len(modes)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    mode_row, mode_col = np.divmod(np.asarray(modes, dtype=np.int64), working.shape[1])
+    # Each mode's block of factor x factor map cells, in raster order (argmax keeps the first).
+    offsets = np.arange(factor)
+    rows = np.minimum(mode_row[:, None, None] * factor + offsets[None, :, None], height - 1)
+    cols = np.minimum(mode_col[:, None, None] * factor + offsets[None, None, :], width - 1)
+    rows, cols = np.broadcast_arrays(rows, cols)
+    region = np.arange(1, n + 1)[:, None, None]
+    score = np.where((labels[rows, cols] == region) & (distance_m[rows, cols] > 0),
+                     distance_m[rows, cols], -1.0).reshape(n, -1)
+    pick = np.argmax(score, axis=1)
+    centre = (rows.reshape(n, -1)[np.arange(n), pick] * width
+              + cols.reshape(n, -1)[np.arange(n), pick]).astype(np.int64)
+    missing = score[np.arange(n), pick] <= 0
+    if missing.any():
+        half = (factor - 1) / 2.0
+        nearest = nearest_cells(np.ascontiguousarray(labels, dtype=np.int32), distance_m > 0,
+                                (mode_row * factor + half).astype(np.float64),
+                                (mode_col * factor + half).astype(np.float64), missing)
+        centre[missing] = nearest[missing]
+    if np.any(centre < 0):
+        raise ValueError(f"region {int(np.flatnonzero(centre < 0)[0]) + 1} has no free cell")
+    return centre
