@@ -29,9 +29,10 @@ from freespace import assert_path_free
 #: Region pairs routed per map: all of them up to this many, else a sample.
 MAX_PAIRS = 40
 #: Parameter sets the random maps are segmented with: the defaults, and each
-#: switch that changes what the planner sees (unknown space as free, clutter
-#: left unlabelled, no fusion, a working grid as fine as the map).
-PRESETS = [Params(), Params(unknown="free"), Params(label_clutter=False, label_furniture=False),
+#: switch that changes what the planner sees (unknown space as free, free
+#: cells or safe cells only labelled, no fusion, a working grid as fine as
+#: the map).
+PRESETS = [Params(), Params(unknown="free"), Params(labelling="free"), Params(labelling="safe"),
            Params(fusion_ratio=None, stem_ratio=None), Params(working_resolution=None)]
 
 
