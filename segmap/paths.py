@@ -178,9 +178,11 @@ class Planner:
         self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
         self.factor = int(factor)
         self.working_shape = tuple(int(v) for v in working_shape)
-        # The kernels take any integer type; one type keeps them to one compilation.
-        self.next_cell = np.ascontiguousarray(next_cell, dtype=np.int64)
-        self.steps = np.ascontiguousarray(steps, dtype=np.int64)
+        # The kernels take any integer type; one type (the mean-shift's own)
+        # keeps them to one compilation, whether the arrays come from a
+        # segmentation or from routing.npz.
+        self.next_cell = np.ascontiguousarray(next_cell, dtype=np.int32)
+        self.steps = np.ascontiguousarray(steps, dtype=np.int32)
         self.basin_of_cell = np.asarray(basin_of_cell, dtype=np.int32)
         self.basin_mode = np.asarray(basin_mode, dtype=np.int64)
         self._prepare()
