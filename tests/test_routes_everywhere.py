@@ -8,7 +8,6 @@ space connects them and a clean one-line SegmapError where it does not.
 
 import itertools
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -142,6 +141,7 @@ def _shared_maps():
 
 
 SHARED_MAPS = _shared_maps()
+ABSENT = "shared data absent: ../shared/datasets (CI always has it)"
 
 
 def _load_or_skip(path, options):
@@ -154,13 +154,13 @@ def _load_or_skip(path, options):
         pytest.skip(f"not a valid map: {error}")
 
 
-@pytest.mark.skipif(not SHARED_MAPS, reason="shared data absent: ../shared/datasets (CI always has it)")
+@pytest.mark.skipif(not SHARED_MAPS, reason=ABSENT)
 @pytest.mark.parametrize("name, path, options", SHARED_MAPS, ids=[m[0] for m in SHARED_MAPS])
 def test_every_shared_map_routes_between_region_centres(name, path, options):
     check_everything(_load_or_skip(path, options))
 
 
-@pytest.mark.skipif(not SHARED_MAPS, reason="shared data absent: ../shared/datasets (CI always has it)")
+@pytest.mark.skipif(not SHARED_MAPS, reason=ABSENT)
 @pytest.mark.parametrize("name, path, options", SHARED_MAPS, ids=[m[0] for m in SHARED_MAPS])
 def test_random_crops_of_shared_maps_route_between_region_centres(name, path, options):
     grid = _load_or_skip(path, options)

@@ -11,10 +11,11 @@ On the shared benchmark maps (bare images, ``--resolution 0.05
 * libraries against hand-written code (issue 13, item 6): a hand-written
   replacement stays only where it saves at least a fifth of a typical map's
   run, the per-map seconds of the line above (a cost paid once per process
-  counts a tenth to each of the ten maps; the one-map process is shown too). Measured here: the PNG images
-  by Pillow against a plain numpy + zlib encoder (kept below for the
-  comparison only), and what networkx costs a run (its import, in a fresh
-  process, and the searches the planner makes with it).
+  counts a tenth to each of the ten maps; the one-map process is shown too).
+  Measured here: the PNG images by Pillow against a plain numpy + zlib
+  encoder (kept below for the comparison only), and what networkx costs a
+  run (its import, in a fresh process, and the searches the planner makes
+  with it).
 
 Every figure is best-of-N in this run; compare ratios, not seconds across runs.
 """
@@ -161,7 +162,7 @@ def networkx_import_seconds(repeats=5):
 
 
 def networkx_search_seconds(segmentation, repeats):
-    """Seconds of the planner's networkx work on a map: the basin graph and the edge paths' searches."""
+    """Seconds of the planner's networkx work on a map: the basin graph and the edge searches."""
     from segmap.paths import Planner
 
     def run():
@@ -247,10 +248,10 @@ def main():
     single = cli_seconds_per_map(paths[len(paths) // 2:len(paths) // 2 + 1])
     per_map_cost = imported / len(paths)
     print(f"  networkx: import {imported * 1000:.0f} ms once per process, basin graph and searches "
-          f"{searches * 1000:.1f} ms per map (median). A hand-written graph and Dijkstra save at most "
-          f"the import: {per_map_cost * 1000:.0f} ms per map over {len(paths)} maps in one process "
-          f"({per_map_cost / per_map:.0%} of a map's run), {imported * 1000:.0f} ms of a one-map process "
-          f"({single:.2f} s, {imported / single:.0%}) -> "
+          f"{searches * 1000:.1f} ms per map (median). A hand-written graph and Dijkstra save at "
+          f"most the import: {per_map_cost * 1000:.0f} ms per map over {len(paths)} maps in one "
+          f"process ({per_map_cost / per_map:.0%} of a map's run), {imported * 1000:.0f} ms of a "
+          f"one-map process ({single:.2f} s, {imported / single:.0%}) -> "
           f"{'hand-written pays' if per_map_cost >= fifth else 'networkx'}")
 
 if __name__ == "__main__":

@@ -51,7 +51,8 @@ def command(map_path, start, goal, output, config, assignments, unknown, folder,
         # are not needed, which saves most of the process's start.
         from ..api import segment
 
-        planner = Planner.from_segmentation(segment(grid, params_from_options(config, assignments, unknown)))
+        params = params_from_options(config, assignments, unknown)
+        planner = Planner.from_segmentation(segment(grid, params))
     route = planner.route(start, goal, cost=cost, through_modes=through_modes)
     text = json.dumps(route.to_dict(start, goal), allow_nan=False)
     if output is None:
