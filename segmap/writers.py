@@ -1,18 +1,24 @@
-"""Output writers. Every file is written atomically: a temporary file in the
-same folder, then a rename, so a run stopped at any moment leaves either the
-old file or the new one, never half of one."""
+"""Output writers: a segmentation's output folder, file by file.
 
+Every file is written atomically: a temporary file in the same folder, then a
+rename, so a run stopped at any moment leaves either the old file or the new
+one, never half of one. The graph and path files come from the modules below
+this one, :mod:`segmap.graph` and :mod:`segmap.paths`; the images are
+encoded here."""
+
+import io
 import json
 import os
-import struct
 import tempfile
-import zlib
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from .graph import geojson_bytes, graphml_bytes, topological_graph
 from .grid import OCCUPIED, UNKNOWN
+from .io import image_origin
+from .paths import Planner, paths_json_bytes, routing_npz_bytes
 
 
 @contextmanager
@@ -91,25 +97,16 @@ def map_greys(cells):
     return _GREY_OF_STATE[cells]
 
 
-#: PNG colour type of each number of channels: grey, grey + alpha, RGB, RGBA.
-_PNG_COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-#: The PNG row filter used on every row: "Up", the difference to the row above.
-_PNG_FILTER_UP = 2
-
-
-def _png_chunk(kind, data):
-    return (struct.pack(">I", len(data)) + kind + data
-            + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)) & 0xFFFFFFFF))
+#: Pillow's mode of each PNG kind this module writes: (dtype, channels) -> mode.
+_PNG_MODES = {("uint8", 1): "L", ("uint8", 2): "LA", ("uint8", 3): "RGB", ("uint8", 4): "RGBA",
+              ("uint16", 1): "I;16"}
 
 
 def png_bytes(array):
-    """PNG encoding of an image array; the same array always gives the same bytes.
+    """PNG encoding of an image array, by Pillow; the same array always gives the same bytes.
 
-    Every row is stored with the "Up" filter and deflated at level 1. On the
-    benchmark maps that is about as small as Pillow's adaptive filtering (within
-    5 %) at under half its time, which counts because the three images are
-    written on every run.
+    Deflated at level 1: at Pillow's default level 6 the images of a map take
+    about twice as long for half the size, and they are written on every run.
 
     Parameters
     ----------
@@ -127,24 +124,22 @@ def png_bytes(array):
     ValueError
         For another shape or dtype.
     """
+    from PIL import Image
+
     array = np.asarray(array)
     channels = 1 if array.ndim == 2 else (array.shape[2] if array.ndim == 3 else 0)
-    if channels not in _PNG_COLOUR_TYPES or array.dtype.kind != "u" \
-            or array.dtype.itemsize not in (1, 2) or (array.dtype.itemsize == 2 and channels != 1):
+    mode = _PNG_MODES.get((array.dtype.name, channels))
+    if mode is None:
         raise ValueError(f"no PNG encoding for an array of {array.dtype} with shape {array.shape}")
-    height, width = array.shape[:2]
-    depth = 8 * array.dtype.itemsize
-    rows = np.ascontiguousarray(array, dtype=array.dtype.newbyteorder(">")).view(np.uint8)
-    rows = rows.reshape(height, -1)
-    # One buffer for the filtered rows, each led by its filter byte: the
-    # images of a large map are tens of megabytes.
-    filtered = np.empty((height, rows.shape[1] + 1), dtype=np.uint8)
-    filtered[:, 0] = _PNG_FILTER_UP
-    filtered[:1, 1:] = rows[:1]
-    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
-    header = struct.pack(">IIBBBBB", width, height, depth, _PNG_COLOUR_TYPES[channels], 0, 0, 0)
-    return (_PNG_SIGNATURE + _png_chunk(b"IHDR", header)
-            + _png_chunk(b"IDAT", zlib.compress(filtered, 1)) + _png_chunk(b"IEND", b""))
+    if channels == 1:
+        array = array.reshape(array.shape[:2])
+    image = Image.fromarray(np.ascontiguousarray(array))
+    if image.mode != mode:
+        raise ValueError(f"Pillow reads an array of {array.dtype} with shape {array.shape} "
+                         f"as {image.mode}, not {mode}")
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG", compress_level=1)
+    return buffer.getvalue()
 
 
 def labels_png(labels):
@@ -171,8 +166,9 @@ def regions_rgb(labels, cells):
 def _lookup(table, labels, cells):
     # The colour of each pixel from a table of (n + 1) labels x 3 cell states
     # (FREE = 0, OCCUPIED = 1, UNKNOWN = 2), row ``label * 3 + state``.
-    # np.take along the rows is about three times as fast as fancy indexing.
-    index = labels.astype(np.intp)
+    # np.take along the rows is about three times as fast as fancy indexing;
+    # 32-bit indices halve the temporary of a large map.
+    index = labels.astype(np.int32)
     index *= 3
     index += cells
     return np.take(table, index, axis=0)
@@ -239,16 +235,6 @@ def segmentation_record(segmentation, include_timings=True):
     return record
 
 
-def image_origin(grid):
-    """The origin of the original (uncropped) image, which the output images cover."""
-    if grid.window is None:
-        return grid.origin
-    row0, col0, full_height, _ = grid.window
-    rows_below = full_height - (row0 + grid.shape[0])
-    x, y = grid._to_world(-col0 * grid.resolution, -rows_below * grid.resolution)
-    return (float(x), float(y), float(grid.origin[2]))
-
-
 def _region_record(region, grid):
     row0, col0 = grid.offset
     return {"id": region.id, "x": round(region.x, 6), "y": round(region.y, 6),
@@ -264,31 +250,43 @@ def _is_plain(value):
 
 
 def render_outputs(segmentation, include_timings=True):
-    """Every output file of a segmentation, as ``{file name: bytes}``, in writing order."""
+    """Every output file of a segmentation, as ``{file name: bytes}``, in writing order.
+
+    The images and routing.npz are encoded on a second thread while this one
+    builds the planner, the graph and the outlines: Pillow and zlib let go of
+    the interpreter while they compress, so on a machine with a free core
+    most of their time is hidden. Each file is computed on its own, so the
+    bytes are the same either way.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        images = pool.submit(_images, segmentation)
+        routing = pool.submit(routing_npz_bytes, segmentation)
+        # The graph, the edge paths and what `segmap path --segmentation`
+        # reloads all come from one planner, built once here.
+        planner = Planner.from_segmentation(segmentation)
+        graphml = graphml_bytes(topological_graph(segmentation, planner))
+        geojson = geojson_bytes(segmentation)
+        paths = paths_json_bytes(segmentation, planner)
+        files = {**images.result(), "graph.graphml": graphml, "regions.geojson": geojson,
+                 "paths.json": paths, "routing.npz": routing.result()}
+    # Written last, so its presence means the folder is complete.
+    record = segmentation_record(segmentation, include_timings)
+    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
+    return files
+
+
+def _images(segmentation):
+    # labels.png, regions.png and overlay.png, in the original image's frame.
     grid = segmentation.grid
     labels = segmentation.labels_in_image_frame()
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
     row0, col0 = grid.offset
     centres = [(r.row + row0, r.col + col0) for r in segmentation.regions]
-    files = {
-        "labels.png": labels_png(labels),
-        "regions.png": png_bytes(regions_rgb(labels, cells)),
-        "overlay.png": png_bytes(overlay_rgb(labels, cells, centres)),
-    }
-    # The graph, the region outlines, the edge paths and what `segmap path
-    # --segmentation` reloads all come from one planner, built once here.
-    from .graph import geojson_bytes, region_graph_parts, region_graphml_bytes
-    from .paths import Planner, paths_json_bytes, routing_npz_bytes
-
-    planner = Planner.from_segmentation(segmentation)
-    files["graph.graphml"] = region_graphml_bytes(*region_graph_parts(segmentation, planner))
-    files["regions.geojson"] = geojson_bytes(segmentation)
-    files["paths.json"] = paths_json_bytes(segmentation, planner)
-    files["routing.npz"] = routing_npz_bytes(segmentation)
-    # Written last, so its presence means the folder is complete.
-    record = segmentation_record(segmentation, include_timings)
-    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
-    return files
+    return {"labels.png": labels_png(labels),
+            "regions.png": png_bytes(regions_rgb(labels, cells)),
+            "overlay.png": png_bytes(overlay_rgb(labels, cells, centres))}
 
 
 def write_segmentation(segmentation, folder, include_timings=True):

@@ -9,12 +9,15 @@ or through the corner two passable cells share, which is exactly the
 
 Searches run over 8-neighbours with steps of 1 and sqrt(2) cells and break
 ties by cell index, so every result is the same whatever the thread count.
+The kernels that sweep the whole map release the interpreter (``nogil``), so
+the images encoded on another thread while the planner is built
+(:func:`segmap.writers.render_outputs`) are not held up by them.
 """
 
 import heapq
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _SQRT2 = np.sqrt(2.0)
 _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
@@ -50,20 +53,28 @@ def _point_clearance(passable, distance, r, c):
 
 
 @njit(cache=True)
-def _grid_line_cuts(a0, a1, delta, cuts, n):
-    # Append to cuts[n:] the fractions of a segment (a0 -> a1 along one axis) where it
-    # crosses a cell boundary of that axis; returns the new count.
-    if delta == 0.0:
-        return n
+def _grid_lines(a0, a1):
+    # The cell boundaries (half-integers) strictly between a0 and a1 along one
+    # axis: the first one and how many.
     lo = min(a0, a1)
     hi = max(a0, a1)
-    line = np.floor(lo + 0.5) + 0.5
+    first = np.floor(lo + 0.5) + 0.5
+    while not first > lo:
+        first += 1.0
+    count = 0
+    line = first
     while line < hi:
-        if line > lo:
-            cuts[n] = (line - a0) / delta
-            n += 1
+        count += 1
         line += 1.0
-    return n
+    return first, count
+
+
+@njit(cache=True)
+def _cut(a0, delta, first, count, k):
+    # The fraction of the segment at its k-th crossing of this axis's lines,
+    # crossings taken in the order the segment meets them.
+    line = first + k if delta > 0.0 else first + (count - 1 - k)
+    return (line - a0) / delta
 
 
 @njit(cache=True)
@@ -73,7 +84,8 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
     The segment is cut where it crosses the grid lines; each piece lies in
     one cell (or on the line between two) and is free if a passable cell holds
     it. The clearance of a piece is the larger ``distance`` of the passable
-    cells holding it.
+    cells holding it. The crossings of the two axes are merged as the segment
+    meets them, without a buffer: this runs for every step of every chain.
 
     Returns
     -------
@@ -83,34 +95,40 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
     """
     dr = r1 - r0
     dc = c1 - c0
-    n_r = int(abs(np.floor(r1 + 0.5) - np.floor(r0 + 0.5))) + 2
-    n_c = int(abs(np.floor(c1 + 0.5) - np.floor(c0 + 0.5))) + 2
-    cuts = np.empty(n_r + n_c + 2)
-    n = 0
-    cuts[n] = 0.0
-    n += 1
-    cuts[n] = 1.0
-    n += 1
-    n = _grid_line_cuts(r0, r1, dr, cuts, n)
-    n = _grid_line_cuts(c0, c1, dc, cuts, n)
-    cuts = np.sort(cuts[:n])
-    lowest = np.inf
     if dr == 0.0 and dc == 0.0:
         return _point_clearance(passable, distance, r0, c0)
-    for k in range(n - 1):
-        if cuts[k + 1] - cuts[k] <= 1e-12:
-            continue
-        t = 0.5 * (cuts[k] + cuts[k + 1])
-        # Pieces parallel to an axis keep that coordinate exactly, so a piece
-        # on a grid line is recognised as such.
-        r = r0 if dr == 0.0 else r0 + t * dr
-        c = c0 if dc == 0.0 else c0 + t * dc
-        here = _point_clearance(passable, distance, r, c)
-        if here < 0.0:
-            return -1.0
-        if here < lowest:
-            lowest = here
-    return lowest
+    first_r, count_r = _grid_lines(r0, r1) if dr != 0.0 else (0.0, 0)
+    first_c, count_c = _grid_lines(c0, c1) if dc != 0.0 else (0.0, 0)
+    lowest = np.inf
+    k_r = 0
+    k_c = 0
+    previous = 0.0
+    while True:
+        t_r = _cut(r0, dr, first_r, count_r, k_r) if k_r < count_r else 2.0
+        t_c = _cut(c0, dc, first_c, count_c, k_c) if k_c < count_c else 2.0
+        if t_r <= t_c:
+            t = t_r
+            k_r += 1
+        else:
+            t = t_c
+            k_c += 1
+        last = t >= 1.0
+        if last:
+            t = 1.0
+        if t - previous > 1e-12:
+            middle = 0.5 * (previous + t)
+            # Pieces parallel to an axis keep that coordinate exactly, so a
+            # piece on a grid line is recognised as such.
+            r = r0 if dr == 0.0 else r0 + middle * dr
+            c = c0 if dc == 0.0 else c0 + middle * dc
+            here = _point_clearance(passable, distance, r, c)
+            if here < 0.0:
+                return -1.0
+            if here < lowest:
+                lowest = here
+        previous = t
+        if last:
+            return lowest
 
 
 @njit(cache=True)
@@ -233,50 +251,57 @@ def chain_of(next_cell, steps, start):
     return out
 
 
-@njit(cache=True, parallel=True)
-def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor):
-    """Length (map cells) and least clearance of every working cell's convergence path.
+@njit(cache=True, nogil=True)
+def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, safe_width, factor,
+                   cells):
+    """Length (map cells) and least clearance of the convergence paths of ``cells``.
 
-    Cells are taken level by level in increasing number of steps, so each
-    successor is done before the cells that step onto it, and the cells of
-    one level, independent of each other, in parallel. Lengths run between
-    working cell centres (``safe_width`` working cells a row, ``factor`` map
-    cells each); clearances between poses, NaN poses skipped. Cells without a
-    basin get length ``inf`` and clearance -1.
+    Each path is followed up to its mode, or to a cell already measured, and
+    measured back down from there, so every working cell on the paths of
+    ``cells`` is measured once: the work is that of the cells the paths pass,
+    not of the whole working grid. Lengths run between working cell centres
+    (``safe_width`` working cells a row, ``factor`` map cells each);
+    clearances between poses, NaN poses skipped.
+
+    Returns
+    -------
+    length, lowest : ndarray of float64, shape next_cell.shape
+        Measured on the paths of ``cells``; elsewhere, and for cells without
+        a basin, length ``inf`` and clearance -1.
     """
     n = next_cell.shape[0]
     length = np.full(n, np.inf)
     lowest = np.full(n, -1.0)
-    top = -1
+    done = np.zeros(n, dtype=np.bool_)
+    top = 0
     for i in range(n):
         if steps[i] > top:
             top = steps[i]
-    if top < 0:
-        return length, lowest
-    # Counting sort by steps: level s holds order[first[s]:first[s + 1]].
-    first = np.zeros(top + 2, dtype=np.int64)
-    for i in range(n):
-        if steps[i] >= 0:
-            first[steps[i] + 1] += 1
-    for s in range(top + 1):
-        first[s + 1] += first[s]
-    order = np.empty(first[top + 1], dtype=np.int64)
-    slot = first[:-1].copy()
-    for i in range(n):
-        s = steps[i]
-        if s >= 0:
-            order[slot[s]] = i
-            slot[s] += 1
-    farthest = distance.max()
-    for s in range(top + 1):
-        for k in prange(first[s], first[s + 1]):
-            cell = order[k]
+    stack = np.empty(top + 2, dtype=np.int64)
+    farthest = distance.max() if distance.size else 0.0
+    for start in cells:
+        if start < 0 or steps[start] < 0 or done[start]:
+            continue
+        m = 0
+        cell = start
+        while True:
+            stack[m] = cell
+            m += 1
             nxt = next_cell[cell]
+            if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1 or done[nxt] \
+                    or m == stack.shape[0]:
+                break
+            cell = nxt
+        for k in range(m - 1, -1, -1):
+            cell = stack[k]
+            nxt = next_cell[cell]
+            done[cell] = True
             # A cell without a pose (NaN: inside clutter) adds no clearance.
             posed = not np.isnan(pose_rows[cell])
             here = _point_clearance(passable, distance, pose_rows[cell], pose_cols[cell]) \
                 if posed else np.inf
-            if s == 0:
+            if steps[cell] == 0 or nxt < 0 or steps[nxt] != steps[cell] - 1 or not done[nxt]:
+                # A mode, or a chain the successors do not carry on (then it ends here).
                 length[cell] = 0.0
                 lowest[cell] = here if posed else farthest
                 continue
@@ -293,8 +318,159 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, s
     return length, lowest
 
 
-# -- searches over map cells --------------------------------------------------
+@njit(cache=True, nogil=True)
+def free_components(passable):
+    """The 8-connected components of the passable cells: 1, 2, ... in raster
+    order of their first cell, 0 on cells that are not passable.
+
+    A union-find over each cell's earlier neighbours, then one relabelling
+    pass; the same labels as ``scipy.ndimage.label`` with a full 3 x 3
+    structure.
+    """
+    height, width = passable.shape
+    n = height * width
+    parent = np.arange(n, dtype=np.int32)
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c]:
+                continue
+            i = r * width + c
+            # Neighbours already seen that touch each other are joined already:
+            # the cell above joins the ones beside it, the one to the left the
+            # one above it.
+            if r > 0 and passable[r - 1, c]:
+                _union32(parent, i, i - width)
+                continue
+            if c > 0 and passable[r, c - 1]:
+                _union32(parent, i, i - 1)
+            elif r > 0 and c > 0 and passable[r - 1, c - 1]:
+                _union32(parent, i, i - width - 1)
+            if r > 0 and c + 1 < width and passable[r - 1, c + 1]:
+                _union32(parent, i, i - width + 1)
+    labels = np.zeros((height, width), dtype=np.int32)
+    count = 0
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c]:
+                continue
+            i = r * width + c
+            root = _find32(parent, i)
+            if root == i:
+                count += 1
+                labels[r, c] = count
+            else:
+                labels[r, c] = labels[root // width, root % width]
+    return labels
+
+
 @njit(cache=True)
+def _union32(parent, a, b):
+    a = _find32(parent, a)
+    b = _find32(parent, b)
+    if a != b:
+        parent[max(a, b)] = min(a, b)
+
+
+@njit(cache=True)
+def _find32(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
+
+
+@njit(cache=True)
+def point_components(component, rows, cols):
+    """The free-space component of each point: that of the passable cells whose
+    closed squares hold it, 0 for a point inside an obstacle or a NaN point.
+
+    The cells holding one point share a corner, so they are 8-neighbours and
+    all in one component.
+
+    Parameters
+    ----------
+    component : ndarray of int32, shape (H, W)
+        8-connected component of each passable cell (1, 2, ...), 0 elsewhere.
+    rows, cols : ndarray of float64
+        Fractional map cells.
+
+    Returns
+    -------
+    ndarray of int32
+    """
+    height, width = component.shape
+    out = np.zeros(rows.shape[0], dtype=np.int32)
+    for k in range(rows.shape[0]):
+        if np.isnan(rows[k]) or np.isnan(cols[k]):
+            continue
+        ra, rb = _axis_cells(rows[k])
+        ca, cb = _axis_cells(cols[k])
+        for rr in range(ra, rb + 1):
+            for cc in range(ca, cb + 1):
+                if 0 <= rr < height and 0 <= cc < width and component[rr, cc] > out[k]:
+                    out[k] = component[rr, cc]
+    return out
+
+
+@njit(cache=True)
+def shared_tail(a, b):
+    """How many cells two convergence chains share at their ends.
+
+    Chains of successors form trees rooted at the modes, so two chains of one
+    basin share a tail from where they meet; the cells before it are apart.
+    """
+    n = min(a.shape[0], b.shape[0])
+    k = 0
+    while k < n and a[a.shape[0] - 1 - k] == b[b.shape[0] - 1 - k]:
+        k += 1
+    return k
+
+
+# -- searches over map cells --------------------------------------------------
+@njit(cache=True, nogil=True)
+def descent_seeds(basin_labels, alive, basin_of_cell, steps, passable, factor, working_width):
+    """The live basin of each map cell, and the cells :func:`descent_field` starts from.
+
+    Parameters
+    ----------
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each map cell, -1 for none.
+    alive : ndarray of bool, shape (n_basins,)
+        Basins that belong to a region.
+    basin_of_cell, steps : ndarray, shape (n_working,)
+        The mean-shift's basin and steps to the mode of each working cell.
+    passable : ndarray of bool, shape (H, W)
+    factor, working_width : int
+        Map cells per working cell, working cells per row.
+
+    Returns
+    -------
+    live : ndarray of int32, shape (H, W)
+        The cell's basin where it is alive, -1 elsewhere.
+    seed : ndarray of bool, shape (H, W)
+        Passable cells of a live basin whose working cell has a convergence
+        chain (steps >= 0) in that same basin.
+    """
+    height, width = basin_labels.shape
+    live = np.full((height, width), -1, dtype=np.int32)
+    seed = np.zeros((height, width), dtype=np.bool_)
+    for r in range(height):
+        base = (r // factor) * working_width
+        for c in range(width):
+            b = basin_labels[r, c]
+            if b < 0 or not alive[b]:
+                continue
+            live[r, c] = b
+            w = base + c // factor
+            seed[r, c] = passable[r, c] and steps[w] >= 0 and basin_of_cell[w] == b
+    return live, seed
+
+
+@njit(cache=True, nogil=True)
 def descent_field(passable, labels, seed, distance):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
 
@@ -302,10 +478,16 @@ def descent_field(passable, labels, seed, distance):
     cells) that settles cells by decreasing bottleneck clearance (the least
     ``distance`` on the way), and by length among equal bottlenecks, so a
     path through a doorway keeps to its middle instead of grazing a jamb as
-    the plain shortest path would. A labelled cell is entered only from a cell of its own label, so
-    the path of a cell the fill labelled stays in its basin; an unlabelled
-    passable cell is entered from anywhere and takes the basin that reaches
-    it first.
+    the plain shortest path would. A labelled cell is entered only from a
+    cell of its own label, so the path of a cell the fill labelled stays in
+    its basin; an unlabelled passable cell is entered from anywhere and takes
+    the basin that reaches it first.
+
+    A basin's free cells can lie in pieces that only its clutter joins (the
+    mean-shift and the fill look through clutter): a second search then
+    reaches the pieces no seed of their basin reaches, from any reached
+    cell, as it reaches unlabelled cells, so every labelled free cell
+    connected to a seed gets a path, into the basin that reaches it.
 
     Parameters
     ----------
@@ -319,12 +501,13 @@ def descent_field(passable, labels, seed, distance):
 
     Returns
     -------
-    parent : ndarray of int64, shape (H * W,)
+    parent : ndarray of int32, shape (H * W,)
         Next cell towards the seeds (flat index), -1 on seeds and unreached cells.
-    root : ndarray of int64, shape (H * W,)
+    root : ndarray of int32, shape (H * W,)
         The seed each path ends at (itself on a seed), -1 where unreached.
     basin : ndarray of int32, shape (H * W,)
-        The basin reached, -1 where unreached.
+        The basin reached (the cell's own label but in pieces of the second
+        search), -1 where unreached.
     length : ndarray of float64, shape (H * W,)
         Path length in cells (``inf`` where unreached).
     lowest : ndarray of float64, shape (H * W,)
@@ -332,28 +515,64 @@ def descent_field(passable, labels, seed, distance):
     """
     height, width = passable.shape
     n = height * width
-    parent = np.full(n, -1, dtype=np.int64)
-    root = np.full(n, -1, dtype=np.int64)
+    parent = np.full(n, -1, dtype=np.int32)
+    root = np.full(n, -1, dtype=np.int32)
     basin = np.full(n, -1, dtype=np.int32)
     length = np.full(n, np.inf)
     lowest = np.full(n, -1.0)
     heap = [(0.0, 0.0, np.int64(0))]
     heap.pop()
-    for i in range(n):
-        r = i // width
-        c = i - r * width
-        if not seed[r, c]:
-            continue
-        root[i] = i
-        basin[i] = labels[r, c]
-        length[i] = 0.0
-        lowest[i] = distance[r, c]
-        for k in range(8):
-            rr = r + _NEIGHBOUR_ROWS[k]
-            cc = c + _NEIGHBOUR_COLS[k]
-            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] and not seed[rr, cc]:
-                heapq.heappush(heap, (-lowest[i], 0.0, np.int64(i)))
-                break
+    for r in range(height):
+        for c in range(width):
+            if seed[r, c]:
+                i = r * width + c
+                root[i] = i
+                basin[i] = labels[r, c]
+                length[i] = 0.0
+                lowest[i] = distance[r, c]
+    # The search starts from the seeds next to free cells that are not seeds
+    # (most free cells are seeds, and most seeds have only seeds around them).
+    queued = np.zeros(n, dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            if not passable[r, c] or seed[r, c]:
+                continue
+            for k in range(8):
+                rr = r + _NEIGHBOUR_ROWS[k]
+                cc = c + _NEIGHBOUR_COLS[k]
+                if 0 <= rr < height and 0 <= cc < width and seed[rr, cc] \
+                        and not queued[rr * width + cc]:
+                    queued[rr * width + cc] = True
+                    heapq.heappush(heap, (-distance[rr, cc], 0.0, np.int64(rr * width + cc)))
+    queued[:] = False
+    _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
+             queued, False)
+    # The second search, from the reached cells next to labelled free cells
+    # still unreached; cells reached by the first keep their paths. Most maps
+    # have no such cell, and then no second search.
+    fixed = root >= 0
+    for r in range(height):
+        for c in range(width):
+            if fixed[r * width + c] or not passable[r, c] or labels[r, c] < 0:
+                continue
+            for k in range(8):
+                rr = r + _NEIGHBOUR_ROWS[k]
+                cc = c + _NEIGHBOUR_COLS[k]
+                j = rr * width + cc
+                if 0 <= rr < height and 0 <= cc < width and fixed[j]:
+                    heapq.heappush(heap, (-lowest[j], length[j], np.int64(j)))
+    if len(heap) > 0:
+        _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
+                 fixed, True)
+    return parent, root, basin, length, lowest
+
+
+@njit(cache=True)
+def _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest, fixed,
+             any_label):
+    # The search of descent_field from the cells on the heap; ``fixed`` cells
+    # are not entered, and ``any_label`` enters labelled cells from any basin.
+    height, width = passable.shape
     while len(heap) > 0:
         key, d, i = heapq.heappop(heap)
         if -key < lowest[i] or (-key == lowest[i] and d > length[i]):
@@ -367,9 +586,11 @@ def descent_field(passable, labels, seed, distance):
                 continue
             if not passable[rr, cc] or seed[rr, cc]:
                 continue
-            if labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
-                continue
             j = rr * width + cc
+            if fixed[j]:
+                continue
+            if not any_label and labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
+                continue
             nd = d + _NEIGHBOUR_COSTS[k]
             nb = min(lowest[i], distance[rr, cc])
             if nb > lowest[j] or (nb == lowest[j] and nd < length[j]):
@@ -379,7 +600,6 @@ def descent_field(passable, labels, seed, distance):
                 root[j] = root[i]
                 basin[j] = basin[i]
                 heapq.heappush(heap, (-nb, nd, np.int64(j)))
-    return parent, root, basin, length, lowest
 
 
 @njit(cache=True)
@@ -398,7 +618,7 @@ def follow_parents(parent, start):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shortest_cell_path(passable, sources, targets, window):
     """A* over 8-neighbour passable cells from any source cell to any target cell.
 
@@ -419,7 +639,7 @@ def shortest_cell_path(passable, sources, targets, window):
     return _cell_search(passable, np.zeros(passable.shape), sources, targets, window, False)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def widest_cell_path(passable, distance, sources, targets, window):
     """Like :func:`shortest_cell_path`, but the path of highest bottleneck clearance
     (its least ``distance``), the shorter one among equal bottlenecks."""
