@@ -64,7 +64,9 @@ def basin_image(working, basin_of_cell, passable):
     """Map-resolution basin labels (-1 for none) from the working grid's basins."""
     coarse = basin_of_cell.reshape(working.shape)
     factor = working.factor
-    full = coarse if factor == 1 else np.repeat(np.repeat(coarse, factor, axis=0), factor, axis=1)
+    # A copy always, also at factor 1: the fill writes into it, and the basins must stay.
+    full = coarse.copy() if factor == 1 else np.repeat(np.repeat(coarse, factor, axis=0), factor,
+                                                       axis=1)
     height, width = working.map_shape
     labels = np.ascontiguousarray(full[:height, :width], dtype=np.int32)
     labels[~passable] = -1

@@ -313,3 +313,12 @@ def test_label_pieces_are_the_eight_connected_pieces_of_each_label():
         assert np.unique(pieces[mask]).size == expected
         total += expected
     assert count == total
+
+
+def test_the_fill_leaves_the_mean_shift_basins_alone_when_the_grids_coincide():
+    result = segment(office(resolution=0.1), Params())
+    assert result.working.factor == 1
+    assert not np.shares_memory(result.mean_shift.basin_of_cell, result.basin_labels)
+    # every working cell with a basin has a convergence path
+    ms = result.mean_shift
+    assert np.all(ms.steps[ms.basin_of_cell >= 0] >= 0)
