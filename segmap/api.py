@@ -196,7 +196,8 @@ def segment(grid, params=None):
     lap("regions")
     if params.label_obstacles:
         # Furniture stands inside the building: the unknown space around the map is not claimed.
-        claimable = ~(labelled | (labels > 0) | outside_space(grid.cells))
+        outside = working.outside if working.outside is not None else outside_space(grid.cells)
+        claimable = ~(labelled | (labels > 0) | outside)
         labels = label_furniture(labels, claimable, grid.resolution,
                                  passage=params.passage_width,
                                  max_area=params.furniture_max_area)

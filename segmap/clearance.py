@@ -16,10 +16,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .grid import OCCUPIED, UNKNOWN
-from .kernels.labels import distance_to_false, label_maxima
+from .kernels.labels import (components, distance_to_false, gaussian_smooth, label_maxima,
+                             pool_blocks)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
@@ -53,6 +53,8 @@ class WorkingGrid:
     map_obstacle : ndarray of bool, shape map_shape
         The obstacles the stages see at the map's resolution: occupied cells
         without clutter, and unknown cells unless they count as free.
+    outside : ndarray of bool, shape map_shape, or None
+        The unknown space around the map (:func:`outside_space`).
     """
 
     factor: int
@@ -62,6 +64,7 @@ class WorkingGrid:
     safe: np.ndarray
     map_shape: tuple
     map_obstacle: np.ndarray
+    outside: np.ndarray = None
 
     @property
     def shape(self):
@@ -81,7 +84,8 @@ def outside_space(cells):
     into it, whatever lies between it and the rooms.
     """
     unknown = cells == UNKNOWN
-    pieces, count = ndimage.label(unknown, structure=np.ones((3, 3), dtype=bool))
+    pieces = components(unknown)
+    count = int(pieces.max()) if pieces.size else 0
     if count == 0:
         return unknown
     edge = np.concatenate([pieces[0], pieces[-1], pieces[:, 0], pieces[:, -1]])
@@ -91,14 +95,16 @@ def outside_space(cells):
     return touching[pieces]
 
 
-def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None):
+def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None,
+                  outside=None):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
     Clutter is left out: the 8-connected components of these cells of at most
     ``clutter_area`` m^2 that are compact (see :func:`remove_small_components`),
     such as furniture, noise and single unobserved cells inside a room. The
     unknown space around a map (:func:`outside_space`) is never clutter, even
-    where a speck of it is all that touches the grid's edge.
+    where a speck of it is all that touches the grid's edge (pass ``outside``
+    when it is known already).
     """
     obstacles = grid.cells == OCCUPIED
     if unknown == "occupied":
@@ -107,7 +113,7 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
         obstacles = remove_small_components(obstacles, clutter_area / grid.resolution ** 2,
                                             clutter_elongation)
         if unknown == "occupied":
-            obstacles |= outside_space(grid.cells)
+            obstacles |= outside_space(grid.cells) if outside is None else outside
     return obstacles
 
 
@@ -119,7 +125,8 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     disc. A table or a plant is compact; a piece of wall between two doors is
     not, and it is what makes them doors.
     """
-    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    labels = components(np.ascontiguousarray(mask))
+    count = int(labels.max()) if labels.size else 0
     if count == 0:
         return mask
     sizes = np.bincount(labels.ravel())
@@ -153,27 +160,19 @@ def working_factor(map_resolution, working_resolution):
     return max(1, int(round(working_resolution / map_resolution)))
 
 
-def _pad_to_blocks(mask, factor, value):
-    height, width = mask.shape
-    pad_h, pad_w = (-height) % factor, (-width) % factor
-    if pad_h or pad_w:
-        mask = np.pad(mask, ((0, pad_h), (0, pad_w)), constant_values=value)
-    return mask.reshape(mask.shape[0] // factor, factor, mask.shape[1] // factor, factor)
+def pool(mask, factor):
+    """The coarse grid of ``mask``: blocks holding any True cell, and each block's share of them.
 
+    The padding beyond the map counts as True (outside the map is an obstacle).
 
-def pool_any(mask, factor):
-    """Coarse cells that hold any True pixel; the padding beyond the map counts as True."""
+    Returns
+    -------
+    any : ndarray of bool
+    fraction : ndarray of float64
+    """
     if factor == 1:
-        return mask.copy()
-    return _pad_to_blocks(mask, factor, True).any(axis=(1, 3))
-
-
-def pool_fraction(mask, factor):
-    """Fraction of True pixels per coarse cell; the padding counts as True."""
-    if factor == 1:
-        return mask.astype(np.float64)
-    blocks = _pad_to_blocks(mask, factor, True)
-    return blocks.sum(axis=(1, 3), dtype=np.float64) / (factor * factor)
+        return mask.copy(), mask.astype(np.float64)
+    return pool_blocks(np.ascontiguousarray(mask), int(factor))
 
 
 def clearance(obstacle_fraction, sigma_cells):
@@ -186,9 +185,7 @@ def clearance(obstacle_fraction, sigma_cells):
     sigma_cells : float
         Standard deviation of G in cells.
     """
-    smoothed = ndimage.gaussian_filter(np.asarray(obstacle_fraction, dtype=np.float64),
-                                       sigma=sigma_cells, mode="constant", cval=1.0,
-                                       truncate=GAUSSIAN_TRUNCATE)
+    smoothed = gaussian_smooth(obstacle_fraction, sigma_cells, GAUSSIAN_TRUNCATE, 1.0)
     return np.clip(1.0 - smoothed, 0.0, 1.0)
 
 
@@ -196,10 +193,11 @@ def build_working_grid(grid, params):
     """Obstacles, clearance and safe area on the working grid for ``params``."""
     factor = working_factor(grid.resolution, params.working_resolution)
     resolution = grid.resolution * factor
-    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER)
-    coarse_obstacle = pool_any(obstacles, factor)
-    d_tilde = clearance(pool_fraction(obstacles, factor), params.sigma / resolution)
+    outside = outside_space(grid.cells)
+    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER, outside)
+    coarse_obstacle, fraction = pool(obstacles, factor)
+    d_tilde = clearance(fraction, params.sigma / resolution)
     safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)
     return WorkingGrid(factor=factor, resolution=resolution, obstacle=coarse_obstacle,
                        clearance=d_tilde, safe=safe, map_shape=grid.shape,
-                       map_obstacle=obstacles)
+                       map_obstacle=obstacles, outside=outside)

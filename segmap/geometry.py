@@ -4,11 +4,12 @@ A cell is the unit square around its centre ``(row, col)``, so the hull of a
 set of cells encloses every cell whole and a single cell has area 1.
 """
 
-import numpy as np
-from scipy import ndimage
-from scipy.spatial import ConvexHull, QhullError
+from dataclasses import dataclass
 
-from .kernels.labels import distance_to_false, out_of_reach, row_extents
+import numpy as np
+
+from .kernels.labels import (disc_dilation, disc_opening, distance_to_false, large_pieces,
+                             monotone_chain, out_of_reach, row_extents)
 
 
 def cell_corners(mask, offset=(0, 0)):
@@ -71,21 +72,55 @@ class RowExtents:
             np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
 
 
+@dataclass(frozen=True, eq=False)
+class Hull:
+    """The convex hull of a set of 2-D points.
+
+    Attributes
+    ----------
+    vertices : ndarray of int64
+        Indices of its corners among the points, counter-clockwise in the
+        (first, second) coordinate frame.
+    volume : float
+        Its area (the name scipy.spatial.ConvexHull gives it).
+    equations : ndarray of float64, shape (len(vertices), 3)
+        One row ``(a, b, c)`` per edge, ``(a, b)`` its outward unit normal: a
+        point ``p`` is inside when ``a p0 + b p1 + c <= 0`` for every row.
+    """
+
+    vertices: np.ndarray
+    volume: float
+    equations: np.ndarray
+
+
 def convex_hull(points):
     """The convex hull of 2-D ``points``, or ``None`` when they enclose no area.
 
+    Andrew's monotone chain (:func:`segmap.kernels.labels.monotone_chain`):
+    the corners here are cell corners, multiples of half a cell, so every
+    orientation test is exact, and no segmentation imports scipy.spatial
+    (about 0.15 s of each `segmap` process) for it.
+
     Returns
     -------
-    scipy.spatial.ConvexHull or None
-        ``hull.volume`` is the area, ``points[hull.vertices]`` the corners in
-        counter-clockwise order and ``hull.equations`` the half-planes.
+    Hull or None
     """
     if points is None or len(points) < 3:
         return None
-    try:
-        return ConvexHull(points)
-    except QhullError:  # collinear points: a line of cells has no area to enclose
+    points = np.asarray(points, dtype=np.float64)
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    corners = order[monotone_chain(np.ascontiguousarray(points[order, 0]),
+                                   np.ascontiguousarray(points[order, 1]))]
+    if corners.shape[0] < 3:
         return None
+    x, y = points[corners, 0], points[corners, 1]
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    if area <= 0:
+        return None
+    dx, dy = np.roll(x, -1) - x, np.roll(y, -1) - y
+    length = np.hypot(dx, dy)
+    a, b = dy / length, -dx / length
+    return Hull(vertices=corners, volume=area, equations=np.c_[a, b, -(a * x + b * y)])
 
 
 def elongation(n_cells, widest):
@@ -104,28 +139,28 @@ def opening(mask, radius):
 
     A cell stays when some disc centre lies within ``radius`` of it, a centre
     being a cell farther than ``radius`` from the outside. A small disc is
-    scanned around each cell (:func:`segmap.kernels.labels.out_of_reach`);
+    scanned around the mask's cells (:func:`segmap.kernels.labels.disc_opening`);
     a large one, whose scan would cost the disc's area per cell, is found by
-    a second distance transform, to the centres, so the cost stays linear
-    in the box whatever the radius (stems open regions by a share of their
-    width).
+    two distance transforms, to the outside and to the centres, so the cost
+    stays linear in the box whatever the radius (stems open regions by a
+    share of their width).
     """
     if radius <= 0 or not mask.any():
         return mask
     box = _bounding_box(mask, 1)
     kept = np.zeros(mask.shape, dtype=bool)
-    inside = mask[box]
-    distance = distance_to_false(inside)
+    inside = np.ascontiguousarray(mask[box])
     if radius <= SCANNED_RADIUS:
-        kept[box] = inside & ~out_of_reach(distance, float(radius), _disc_offsets(radius))
+        kept[box] = disc_opening(inside, _disc_offsets(radius))
     else:
-        kept[box] = inside & within(distance > radius, radius)
+        kept[box] = inside & within(distance_to_false(inside) > radius, radius)
     return kept
 
 
-#: Largest disc radius (cells) that :func:`opening` scans around each cell;
-#: up to here the scan (at most 49 offsets) is cheaper than a distance transform.
-SCANNED_RADIUS = 4.0
+#: Largest disc radius (cells) that :func:`opening` and :func:`within` scan around
+#: each cell; up to here the scan (at most 441 offsets, and only around the mask's
+#: cells) is cheaper than a distance transform of the whole box.
+SCANNED_RADIUS = 12.0
 
 
 def _disc_offsets(radius):
@@ -157,16 +192,7 @@ def thin_parts(mask, distance, radius, min_cells):
     ndarray of bool, shape (H, W)
     """
     thin = out_of_reach(distance, float(radius), _disc_offsets(radius)) & mask
-    pieces, count = ndimage.label(thin, np.ones((3, 3), dtype=bool))
-    if count == 0:
-        return thin
-    # thin cells are few: gather over them only, not over the whole map
-    cells = np.flatnonzero(thin)
-    piece = pieces.ravel()[cells]
-    sizes = np.bincount(piece, minlength=count + 1)
-    kept = np.zeros(thin.shape, dtype=bool)
-    kept.ravel()[cells[sizes[piece] >= min_cells]] = True
-    return kept
+    return large_pieces(thin, int(np.ceil(min_cells)))
 
 
 def within(targets, radius):
@@ -174,6 +200,9 @@ def within(targets, radius):
     result = np.zeros(targets.shape, dtype=bool)
     box = _bounding_box(targets, int(np.ceil(radius)))
     if box is None:
+        return result
+    if radius <= SCANNED_RADIUS:
+        result[box] = disc_dilation(np.ascontiguousarray(targets[box]), _disc_offsets(radius))
         return result
     pad = int(np.ceil(radius)) + 1
     away = np.pad(~targets[box], pad, constant_values=True)

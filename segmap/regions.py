@@ -13,7 +13,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .kernels.fill import clearance_fill
-from .kernels.labels import border_saddles, label_maxima, label_pieces, nearest_cells
+from .kernels.labels import (border_saddles, label_maxima, largest_piece_of_each_label,
+                             nearest_cells, upsample_labels)
 
 
 @dataclass(frozen=True)
@@ -61,16 +62,15 @@ class Region:
 
 
 def basin_image(working, basin_of_cell, passable):
-    """Map-resolution basin labels (-1 for none) from the working grid's basins."""
-    coarse = basin_of_cell.reshape(working.shape)
-    factor = working.factor
-    # A copy always, also at factor 1: the fill writes into it, and the basins must stay.
-    full = coarse.copy() if factor == 1 else np.repeat(np.repeat(coarse, factor, axis=0), factor,
-                                                       axis=1)
+    """Map-resolution basin labels (-1 for none) from the working grid's basins.
+
+    Always a new array (also when the grids coincide): the fill writes into
+    it, and the mean-shift's basins must stay as they are.
+    """
+    coarse = np.ascontiguousarray(basin_of_cell.reshape(working.shape), dtype=np.int32)
     height, width = working.map_shape
-    labels = np.ascontiguousarray(full[:height, :width], dtype=np.int32)
-    labels[~passable] = -1
-    return labels
+    return upsample_labels(coarse, int(working.factor), height, width,
+                           np.ascontiguousarray(passable))
 
 
 def fill_free_space(labels, passable, distance, levels_per_cell=4):
@@ -90,20 +90,7 @@ def largest_pieces(labels):
     Ties between pieces of one label go to the piece whose first cell comes
     first in raster order.
     """
-    pieces, count = label_pieces(np.where(labels > 0, labels, -1).astype(np.int32, copy=False))
-    if count == 0:
-        return np.zeros(labels.shape, dtype=bool)
-    flat = pieces.ravel()
-    sizes = np.bincount(flat, minlength=count + 1)
-    label_of = np.zeros(count + 1, dtype=np.int64)
-    label_of[flat] = labels.ravel()
-    # per label, its largest piece: sort pieces by (label, -size, piece) and take the first
-    order = np.lexsort((np.arange(count + 1), -sizes, label_of))
-    first = order[np.r_[True, label_of[order][1:] != label_of[order][:-1]]]
-    largest = np.zeros(count + 1, dtype=bool)
-    largest[first] = True
-    largest[0] = False
-    return largest[pieces]
+    return largest_piece_of_each_label(np.ascontiguousarray(labels, dtype=np.int32))
 
 
 def keep_regions_whole(basin_labels, partition, fillable, distance):

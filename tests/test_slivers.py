@@ -117,3 +117,13 @@ def test_opening_is_the_binary_opening_by_a_disc(radius):
     disc = rows ** 2 + cols ** 2 <= radius ** 2
     expected = ndimage.binary_opening(mask, structure=disc)
     assert np.array_equal(opening(mask, radius), expected)
+
+
+@pytest.mark.parametrize("radius", [2.0, 8.0, 12.0, 15.5])
+def test_within_is_a_dilation_by_a_disc(radius):
+    from segmap.geometry import within
+
+    rng = np.random.default_rng(int(radius * 10))
+    targets = rng.random((120, 150)) < 0.01
+    expected = ndimage.distance_transform_edt(~targets) <= radius
+    assert np.array_equal(within(targets, radius), expected)

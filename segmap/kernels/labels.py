@@ -551,3 +551,342 @@ def compare_to_label_values(values, labels, thresholds, above):
             if k >= 0:
                 out[r, c] = values[r, c] > thresholds[k] if above else values[r, c] <= thresholds[k]
     return out
+
+
+@njit(cache=True, parallel=True)
+def pool_blocks(mask, factor):
+    """Blocks of ``factor`` x ``factor`` cells: whether each holds a True cell, and the share of them.
+
+    Cells beyond the grid (where its size is not a multiple of ``factor``)
+    count as True. One pass, where numpy's reductions over a 4-D view of the
+    blocks take several.
+
+    Returns
+    -------
+    any : ndarray of bool, shape (ceil(H / factor), ceil(W / factor))
+    fraction : ndarray of float64, same shape
+    """
+    height, width = mask.shape
+    rows = (height + factor - 1) // factor
+    cols = (width + factor - 1) // factor
+    any_true = np.zeros((rows, cols), dtype=np.bool_)
+    fraction = np.zeros((rows, cols))
+    per_block = factor * factor
+    for br in prange(rows):
+        for bc in range(cols):
+            count = 0
+            for r in range(br * factor, br * factor + factor):
+                for c in range(bc * factor, bc * factor + factor):
+                    if r >= height or c >= width or mask[r, c]:
+                        count += 1
+            any_true[br, bc] = count > 0
+            fraction[br, bc] = count / per_block
+    return any_true, fraction
+
+
+@njit(cache=True)
+def disc_dilation(mask, offsets):
+    """Cells within a disc (``offsets``, k x 2) of a True cell: the dilation, from the True cells.
+
+    The cost is the True cells times the disc, so it suits a sparse mask
+    (the borders between regions) and a small disc better than a distance
+    transform of the whole grid does.
+    """
+    height, width = mask.shape
+    out = np.zeros((height, width), dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            if not mask[r, c]:
+                continue
+            for k in range(offsets.shape[0]):
+                rr = r + offsets[k, 0]
+                cc = c + offsets[k, 1]
+                if 0 <= rr < height and 0 <= cc < width:
+                    out[rr, cc] = True
+    return out
+
+
+@njit(cache=True)
+def disc_opening(mask, offsets):
+    """Morphological opening of ``mask`` by a disc (``offsets``, k x 2), cells beyond the grid False.
+
+    Erosion and dilation scan the disc around the True cells only, so a
+    sparse mask costs its own cells times the disc.
+    """
+    height, width = mask.shape
+    eroded = np.zeros((height, width), dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            if not mask[r, c]:
+                continue
+            inside = True
+            for k in range(offsets.shape[0]):
+                rr = r + offsets[k, 0]
+                cc = c + offsets[k, 1]
+                if rr < 0 or rr >= height or cc < 0 or cc >= width or not mask[rr, cc]:
+                    inside = False
+                    break
+            eroded[r, c] = inside
+    out = np.zeros((height, width), dtype=np.bool_)
+    for r in range(height):
+        for c in range(width):
+            if not eroded[r, c]:
+                continue
+            for k in range(offsets.shape[0]):
+                out[r + offsets[k, 0], c + offsets[k, 1]] = True
+    return out
+
+
+@njit(cache=True)
+def largest_piece_of_each_label(labels):
+    """Cells in the largest 8-connected piece of their label (labels above 0; ties: the first piece).
+
+    Pieces are found, counted and chosen in one kernel: the breadth-first
+    pieces of :func:`label_pieces` without its full-size label image passes.
+    """
+    height, width = labels.shape
+    n = height * width
+    flat = labels.ravel()
+    n_labels = 0
+    for i in range(n):
+        if flat[i] > n_labels:
+            n_labels = flat[i]
+    piece = np.zeros(n, dtype=np.int32)
+    queue = np.empty(n, dtype=np.int32)
+    best = np.zeros(n_labels + 1, dtype=np.int32)       # the label's largest piece so far
+    best_size = np.zeros(n_labels + 1, dtype=np.int64)
+    count = 0
+    for start in range(n):
+        a = flat[start]
+        if a <= 0 or piece[start] != 0:
+            continue
+        count += 1
+        piece[start] = count
+        queue[0] = start
+        head = 0
+        tail = 1
+        while head < tail:
+            i = queue[head]
+            head += 1
+            r = i // width
+            c = i - r * width
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if 0 <= rr < height and 0 <= cc < width:
+                        j = rr * width + cc
+                        if piece[j] == 0 and flat[j] == a:
+                            piece[j] = count
+                            queue[tail] = j
+                            tail += 1
+        if tail > best_size[a]:
+            best_size[a] = tail
+            best[a] = count
+    keep = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if piece[i] != 0 and piece[i] == best[flat[i]]:
+            keep[i] = True
+    return keep.reshape(height, width)
+
+
+@njit(cache=True, parallel=True)
+def upsample_labels(coarse, factor, height, width, keep):
+    """Each coarse cell's label on its ``factor`` x ``factor`` map cells, -1 where ``keep`` is False.
+
+    Parameters
+    ----------
+    coarse : ndarray of int32, shape (Hc, Wc)
+    factor : int
+    height, width : int
+        The map's shape (at most ``factor`` times the coarse grid's).
+    keep : ndarray of bool, shape (height, width)
+    """
+    out = np.empty((height, width), dtype=np.int32)
+    for r in prange(height):
+        cr = r // factor
+        for c in range(width):
+            out[r, c] = coarse[cr, c // factor] if keep[r, c] else -1
+    return out
+
+
+@njit(cache=True)
+def large_pieces(mask, min_cells):
+    """Cells of ``mask`` in 8-connected pieces of at least ``min_cells`` cells."""
+    height, width = mask.shape
+    n = height * width
+    flat = mask.ravel()
+    seen = np.zeros(n, dtype=np.bool_)
+    keep = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int32)
+    for start in range(n):
+        if not flat[start] or seen[start]:
+            continue
+        seen[start] = True
+        queue[0] = start
+        head = 0
+        tail = 1
+        while head < tail:
+            i = queue[head]
+            head += 1
+            r = i // width
+            c = i - r * width
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if 0 <= rr < height and 0 <= cc < width:
+                        j = rr * width + cc
+                        if flat[j] and not seen[j]:
+                            seen[j] = True
+                            queue[tail] = j
+                            tail += 1
+        if tail >= min_cells:
+            for k in range(tail):
+                keep[queue[k]] = True
+    return keep.reshape(height, width)
+
+
+@njit(cache=True, nogil=True)
+def components(mask):
+    """The 8-connected components of the True cells: 1, 2, ... in raster
+    order of their first cell, 0 on the other cells.
+
+    A union-find over each cell's earlier neighbours, then one relabelling
+    pass; the same labels as ``scipy.ndimage.label`` with a full 3 x 3
+    structure.
+    """
+    height, width = mask.shape
+    n = height * width
+    parent = np.arange(n, dtype=np.int32)
+    for r in range(height):
+        for c in range(width):
+            if not mask[r, c]:
+                continue
+            i = r * width + c
+            # Neighbours already seen that touch each other are joined already:
+            # the cell above joins the ones beside it, the one to the left the
+            # one above it.
+            if r > 0 and mask[r - 1, c]:
+                _union32(parent, i, i - width)
+                continue
+            if c > 0 and mask[r, c - 1]:
+                _union32(parent, i, i - 1)
+            elif r > 0 and c > 0 and mask[r - 1, c - 1]:
+                _union32(parent, i, i - width - 1)
+            if r > 0 and c + 1 < width and mask[r - 1, c + 1]:
+                _union32(parent, i, i - width + 1)
+    labels = np.zeros((height, width), dtype=np.int32)
+    count = 0
+    for r in range(height):
+        for c in range(width):
+            if not mask[r, c]:
+                continue
+            i = r * width + c
+            root = _find32(parent, i)
+            if root == i:
+                count += 1
+                labels[r, c] = count
+            else:
+                labels[r, c] = labels[root // width, root % width]
+    return labels
+
+
+@njit(cache=True)
+def _union32(parent, a, b):
+    a = _find32(parent, a)
+    b = _find32(parent, b)
+    if a != b:
+        parent[max(a, b)] = min(a, b)
+
+
+@njit(cache=True)
+def _find32(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
+
+
+def gaussian_weights(sigma, truncate):
+    """The normalised 1-D Gaussian of ``scipy.ndimage.gaussian_filter``: radius int(truncate sigma + 0.5)."""
+    radius = int(truncate * float(sigma) + 0.5)
+    x = np.arange(-radius, radius + 1)
+    weights = np.exp(-0.5 / (float(sigma) * float(sigma)) * x ** 2)
+    return weights / weights.sum()
+
+
+@njit(cache=True, parallel=True)
+def _smooth_columns(values, weights, cval):
+    # Along axis 0; the symmetric filter's sum in the order scipy.ndimage's
+    # correlate1d takes it (the centre, then the pairs from the outermost in).
+    height, width = values.shape
+    radius = (weights.shape[0] - 1) // 2
+    out = np.empty((height, width))
+    for c in prange(width):
+        for r in range(height):
+            total = values[r, c] * weights[radius]
+            for j in range(radius, 0, -1):
+                below = values[r - j, c] if r - j >= 0 else cval
+                above = values[r + j, c] if r + j < height else cval
+                total += (below + above) * weights[radius - j]
+            out[r, c] = total
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _smooth_rows(values, weights, cval):
+    height, width = values.shape
+    radius = (weights.shape[0] - 1) // 2
+    out = np.empty((height, width))
+    for r in prange(height):
+        for c in range(width):
+            total = values[r, c] * weights[radius]
+            for j in range(radius, 0, -1):
+                left = values[r, c - j] if c - j >= 0 else cval
+                right = values[r, c + j] if c + j < width else cval
+                total += (left + right) * weights[radius - j]
+            out[r, c] = total
+    return out
+
+
+def gaussian_smooth(values, sigma, truncate, cval):
+    """``scipy.ndimage.gaussian_filter(values, sigma, mode="constant", cval=cval, truncate=truncate)``.
+
+    The same weights, the same order of sums and so the same numbers, in
+    two parallel kernels; it spares every segmentation the import of
+    scipy.ndimage (0.35 s of each `segmap` process).
+    """
+    weights = gaussian_weights(sigma, truncate)
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    return _smooth_rows(_smooth_columns(values, weights, float(cval)), weights, float(cval))
+
+
+@njit(cache=True)
+def monotone_chain(xs, ys):
+    """Indices of the convex hull's corners of points sorted by (x, y), counter-clockwise.
+
+    Andrew's monotone chain; points on an edge are left out, so three or
+    more collinear points give two corners (and no area).
+    """
+    n = xs.shape[0]
+    hull = np.empty(2 * n, dtype=np.int64)
+    k = 0
+    for i in range(n):  # lower hull
+        while k >= 2 and ((xs[hull[k - 1]] - xs[hull[k - 2]]) * (ys[i] - ys[hull[k - 2]])
+                          - (ys[hull[k - 1]] - ys[hull[k - 2]]) * (xs[i] - xs[hull[k - 2]])) <= 0:
+            k -= 1
+        hull[k] = i
+        k += 1
+    lower = k + 1
+    for i in range(n - 2, -1, -1):  # upper hull
+        while k >= lower and ((xs[hull[k - 1]] - xs[hull[k - 2]]) * (ys[i] - ys[hull[k - 2]])
+                              - (ys[hull[k - 1]] - ys[hull[k - 2]]) * (xs[i] - xs[hull[k - 2]])) <= 0:
+            k -= 1
+        hull[k] = i
+        k += 1
+    return hull[:k - 1]
