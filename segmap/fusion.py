@@ -38,7 +38,6 @@ import heapq
 import itertools
 
 import numpy as np
-from scipy import ndimage
 
 from .geometry import RowExtents, convex_hull, elongation
 from .kernels.labels import border_cells, label_maxima, near_border_peaks

@@ -11,10 +11,9 @@ always one piece of safe space whose cells all converge to its mode.
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage
 
 from .errors import SegmapError
-from .kernels.labels import distance_to_false
+from .kernels.labels import components, distance_to_false
 from .kernels.meanshift import (ISOLATED, NOT_CONVERGED, assign_basins, clearance_prefix_sums,
                                 flat_density, flatten_plateaus, fuse_modes, kernel_density,
                                 mean_shift_successors, paths_through, resolve_chains,
@@ -105,7 +104,7 @@ def run_mean_shift(working, params):
     del prefix, moving
     hops = 0
     if flat_top_cells:
-        top_label, _ = ndimage.label(on_top, structure=np.ones((3, 3), dtype=bool))
+        top_label = components(on_top)
         del on_top
         hops = flatten_plateaus(next_cell, top_label, depth, bandwidth)
         del top_label

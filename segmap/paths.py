@@ -51,8 +51,9 @@ from .borders import border_pairs
 from .errors import SegmapError
 from .grid import FREE, OCCUPIED
 from .io import image_origin
+from .kernels.labels import components
 from .kernels.paths import (chain_measures, chain_of, descent_field, descent_seeds, drop_collinear,
-                            follow_parents, free_components, point_clearances, point_components,
+                            follow_parents, point_clearances, point_components,
                             polyline_clearances, pull_keeping_clearance, shared_tail,
                             widest_cell_path)
 
@@ -241,7 +242,7 @@ class Planner:
         self.live_labels, seed = descent_seeds(self.basin_labels, self.alive, self.basin_of_cell,
                                                self.steps, self.passable, self.factor,
                                                self.working_shape[1])
-        self.component = free_components(self.passable)
+        self.component = components(self.passable)
         self.pose_rows, self.pose_cols = self._working_poses()
         (self.descent_parent, self.descent_root, self.descent_basin,
          self.descent_length, self.descent_lowest) = descent_field(

@@ -1,0 +1,75 @@
+"""The kernels that stand in for SciPy on the segmentation's path give SciPy's answers.
+
+segment() does not import scipy.ndimage or scipy.spatial (0.5 s of every `segmap`
+process); these tests pin each replacement to the library it replaces.
+"""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+from scipy.spatial import ConvexHull
+
+from segmap.clearance import GAUSSIAN_TRUNCATE, pool
+from segmap.geometry import convex_hull
+from segmap.kernels.labels import components, gaussian_smooth
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_gaussian_smooth_is_scipys_gaussian_filter_to_the_last_bit(seed):
+    rng = np.random.default_rng(seed)
+    values = (rng.random((120 + seed, 90 + 7 * seed)) < 0.3) * rng.random()
+    sigma = rng.uniform(0.8, 9.0)
+    expected = ndimage.gaussian_filter(values, sigma=sigma, mode="constant", cval=1.0,
+                                       truncate=GAUSSIAN_TRUNCATE)
+    assert np.array_equal(gaussian_smooth(values, sigma, GAUSSIAN_TRUNCATE, 1.0), expected)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_components_are_scipys_eight_connected_labels(seed):
+    mask = np.random.default_rng(seed).random((70, 95)) < 0.45
+    expected, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    assert np.array_equal(components(mask), expected)
+
+
+def test_segmentation_does_not_import_scipy_ndimage_or_spatial():
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np; from segmap.api import segment; "
+            "from segmap.grid import OccupancyGrid; from segmap.writers import write_segmentation; "
+            "c = np.zeros((120, 160), np.uint8); c[:3] = 100; c[-3:] = 100; c[:, :3] = 100; "
+            "c[:, -3:] = 100; c[:, 80] = 100; c[50:70, 80] = 0; "
+            "segment(OccupancyGrid(c, 0.05)); "
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.ndimage', 'scipy.spatial'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_convex_hull_is_scipys(seed):
+    rng = np.random.default_rng(seed)
+    points = np.round(rng.random((rng.integers(3, 120), 2)) * 60) / 2  # cell corners: halves
+    expected = ConvexHull(points)
+    hull = convex_hull(points)
+    assert hull.volume == pytest.approx(expected.volume, abs=1e-9)
+    assert set(map(tuple, points[hull.vertices])) == set(map(tuple, points[expected.vertices]))
+    probe = rng.random((300, 2)) * 30
+    inside = np.all(probe @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
+    reference = np.all(probe @ expected.equations[:, :2].T + expected.equations[:, 2] <= 1e-9,
+                       axis=1)
+    assert np.array_equal(inside, reference)
+
+
+def test_collinear_points_have_no_hull():
+    assert convex_hull(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])) is None
+
+
+@pytest.mark.parametrize("factor", [1, 2, 3])
+def test_pooling_is_the_blocks_any_and_mean_with_the_padding_an_obstacle(factor):
+    mask = np.random.default_rng(factor).random((31, 44)) < 0.2
+    pad_h, pad_w = (-mask.shape[0]) % factor, (-mask.shape[1]) % factor
+    padded = np.pad(mask, ((0, pad_h), (0, pad_w)), constant_values=True)
+    blocks = padded.reshape(padded.shape[0] // factor, factor, padded.shape[1] // factor, factor)
+    any_true, fraction = pool(mask, factor)
+    assert np.array_equal(any_true, blocks.any(axis=(1, 3)))
+    assert np.allclose(fraction, blocks.mean(axis=(1, 3)))
