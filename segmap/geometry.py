@@ -34,10 +34,18 @@ def cell_corners(mask, offset=(0, 0)):
     sub = mask[rows]
     first = np.argmax(sub, axis=1) + offset[1]
     last = sub.shape[1] - 1 - np.argmax(sub[:, ::-1], axis=1) + offset[1]
-    r = rows.astype(float) + offset[0]
-    return np.concatenate([
-        np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
-        np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
+    return _row_corners(rows + offset[0], first, last)
+
+
+def _row_corners(rows, first, last):
+    # The corners of each row's first and last cell: (4 * len(rows), 2), as cell_corners.
+    n = rows.shape[0]
+    out = np.empty((4 * n, 2))
+    for k, (row, col) in enumerate(((-0.5, first - 0.5), (0.5, first - 0.5),
+                                    (-0.5, last + 0.5), (0.5, last + 0.5))):
+        out[k * n:(k + 1) * n, 0] = rows + row
+        out[k * n:(k + 1) * n, 1] = col
+    return out
 
 
 class RowExtents:
@@ -65,11 +73,7 @@ class RowExtents:
         span = slice(self.start[label], self.start[label + 1])
         if span.start == span.stop:
             return None
-        r = self.rows[span].astype(float)
-        first, last = self.first[span], self.last[span]
-        return np.concatenate([
-            np.c_[r - 0.5, first - 0.5], np.c_[r + 0.5, first - 0.5],
-            np.c_[r - 0.5, last + 0.5], np.c_[r + 0.5, last + 0.5]])
+        return _row_corners(self.rows[span], self.first[span], self.last[span])
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,10 +118,11 @@ def convex_hull(points):
     if corners.shape[0] < 3:
         return None
     x, y = points[corners, 0], points[corners, 1]
-    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    next_x, next_y = np.append(x[1:], x[0]), np.append(y[1:], y[0])
+    area = 0.5 * float(np.sum(x * next_y - next_x * y))
     if area <= 0:
         return None
-    dx, dy = np.roll(x, -1) - x, np.roll(y, -1) - y
+    dx, dy = next_x - x, next_y - y
     length = np.hypot(dx, dy)
     a, b = dy / length, -dx / length
     return Hull(vertices=corners, volume=area, equations=np.c_[a, b, -(a * x + b * y)])

@@ -5,7 +5,7 @@ from pathlib import Path
 import click
 
 from ..errors import SegmapError
-from ..pipeline import map_stem, segment_map
+from ..pipeline import map_stem, segment_maps
 from . import reports_errors
 from ._options import (load_options_from, map_loading_options, parameter_options,
                        params_from_options)
@@ -32,15 +32,14 @@ def command(ctx, maps, out, config, assignments, unknown, timings, **loading):
         raise SegmapError(f"several maps share the output name {clashes[0]!r}; "
                           "use segmap batch, which mirrors their folders")
     failed = 0
-    for map_path, stem in zip(maps, stems):
-        try:
-            summary = segment_map(map_path, out / stem, params, load_options, timings)
-        except SegmapError as error:
+    jobs = [(map_path, out / stem) for map_path, stem in zip(maps, stems)]
+    for map_path, folder, summary in segment_maps(jobs, params, load_options, timings):
+        if isinstance(summary, SegmapError):
             failed += 1
-            click.echo(f"segmap: error: {error}", err=True)
+            click.echo(f"segmap: error: {summary}", err=True)
             continue
         count = summary["regions"]
         click.echo(f"{map_path}: {count} region{'' if count == 1 else 's'} "
-                   f"in {summary['seconds']:.2f} s -> {out / stem}")
+                   f"in {summary['seconds']:.2f} s -> {folder}")
     if failed:
         ctx.exit(2)

@@ -7,7 +7,7 @@ _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 _NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _on_frontier(labels, passable, r, c):
     # A labelled cell the waves can start from: one with an unlabelled passable neighbour.
     height, width = labels.shape
@@ -19,7 +19,7 @@ def _on_frontier(labels, passable, r, c):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clearance_fill(labels, passable, distance, levels_per_cell):
     """Grow labels through passable cells, widest space first (a watershed on the distance).
 

@@ -8,7 +8,7 @@ from numba import njit, prange
 _INF = 1e20
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def distance_to_false(mask):
     """Exact Euclidean distance (cells) from every True cell to the nearest False one.
 
@@ -66,7 +66,7 @@ def distance_to_false(mask):
     return dist
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def label_maxima(values, labels, n_labels):
     """Largest value per label 1..n_labels (index 0 unused; -inf where a label is absent)."""
     best = np.full(n_labels + 1, -np.inf)
@@ -79,7 +79,7 @@ def label_maxima(values, labels, n_labels):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def border_saddles(labels, distance):
     """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
     once per touching cell pair, with min(distance) of the two cells.
@@ -117,7 +117,7 @@ def border_saddles(labels, distance):
     return pairs, values
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def border_cells(labels):
     """Cells of a label (>= 0) that touch another label: their flat index and the other label.
 
@@ -153,7 +153,7 @@ def border_cells(labels):
     return cells, others
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
     """Largest distance within ``max_steps`` cells of each border, on each of its sides.
 
@@ -244,7 +244,7 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     return peaks
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def out_of_reach(distance, radius, offsets):
     """Cells that a disc of ``radius`` inside the mask cannot cover: what an opening takes away.
 
@@ -272,7 +272,7 @@ def out_of_reach(distance, radius, offsets):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _envelope_over(f, positions, count, lo, hi, out, v, z):
     # Lower envelope of the parabolas (x - p)^2 + f[p] over ``count`` sample positions
     # (Felzenszwalb & Huttenlocher, 2012), evaluated at every integer x of lo .. hi;
@@ -298,7 +298,7 @@ def _envelope_over(f, positions, count, lo, hi, out, v, z):
         out[x - lo] = (x - v[k]) * (x - v[k]) + f[v[k]]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def distance_within_labels(labels, seeds, edges_are_seeds):
     """Distance (cells) from every labelled cell to the nearest seed of its own label.
 
@@ -414,7 +414,7 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
     return dist
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def label_pieces(labels):
     """8-connected pieces of equal label: each cell's piece (1..n) and the count.
 
@@ -454,7 +454,7 @@ def label_pieces(labels):
     return piece.reshape(height, width), count
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def row_extents(labels):
     """The first and last column of every label (>= 0) on every row it occupies.
 
@@ -501,7 +501,7 @@ def row_extents(labels):
     return start, rows, first, last
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def nearest_cells(labels, usable, target_rows, target_cols, wanted):
     """For each wanted label (1..n), its usable cell nearest a target point (lowest index among equals).
 
@@ -535,7 +535,7 @@ def nearest_cells(labels, usable, target_rows, target_cols, wanted):
     return best
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def compare_to_label_values(values, labels, thresholds, above):
     """``values > thresholds[label]`` (``above``) or ``values <= thresholds[label]`` per labelled cell.
 
@@ -553,7 +553,7 @@ def compare_to_label_values(values, labels, thresholds, above):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def pool_blocks(mask, factor):
     """Blocks of ``factor`` x ``factor`` cells: whether each holds a True cell, and the share of them.
 
@@ -584,7 +584,7 @@ def pool_blocks(mask, factor):
     return any_true, fraction
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def disc_dilation(mask, offsets):
     """Cells within a disc (``offsets``, k x 2) of a True cell: the dilation, from the True cells.
 
@@ -606,7 +606,7 @@ def disc_dilation(mask, offsets):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def disc_opening(mask, offsets):
     """Morphological opening of ``mask`` by a disc (``offsets``, k x 2), cells beyond the grid False.
 
@@ -637,7 +637,7 @@ def disc_opening(mask, offsets):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def largest_piece_of_each_label(labels):
     """Cells in the largest 8-connected piece of their label (labels above 0; ties: the first piece).
 
@@ -690,7 +690,7 @@ def largest_piece_of_each_label(labels):
     return keep.reshape(height, width)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def upsample_labels(coarse, factor, height, width, keep):
     """Each coarse cell's label on its ``factor`` x ``factor`` map cells, -1 where ``keep`` is False.
 
@@ -710,7 +710,7 @@ def upsample_labels(coarse, factor, height, width, keep):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def large_pieces(mask, min_cells):
     """Cells of ``mask`` in 8-connected pieces of at least ``min_cells`` cells."""
     height, width = mask.shape
@@ -792,7 +792,7 @@ def components(mask):
     return labels
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _union32(parent, a, b):
     a = _find32(parent, a)
     b = _find32(parent, b)
@@ -800,7 +800,7 @@ def _union32(parent, a, b):
         parent[max(a, b)] = min(a, b)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find32(parent, i):
     root = i
     while parent[root] != root:
@@ -820,7 +820,7 @@ def gaussian_weights(sigma, truncate):
     return weights / weights.sum()
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _smooth_columns(values, weights, cval):
     # Along axis 0; the symmetric filter's sum in the order scipy.ndimage's
     # correlate1d takes it (the centre, then the pairs from the outermost in).
@@ -838,7 +838,7 @@ def _smooth_columns(values, weights, cval):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _smooth_rows(values, weights, cval):
     height, width = values.shape
     radius = (weights.shape[0] - 1) // 2
@@ -866,7 +866,7 @@ def gaussian_smooth(values, sigma, truncate, cval):
     return _smooth_rows(_smooth_columns(values, weights, float(cval)), weights, float(cval))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def monotone_chain(xs, ys):
     """Indices of the convex hull's corners of points sorted by (x, y), counter-clockwise.
 

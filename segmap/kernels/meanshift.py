@@ -29,7 +29,7 @@ STEP_ROWS = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
 STEP_COLS = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def clearance_prefix_sums(clearance, safe):
     """Row-wise prefix sums of w and w*col, w = D~ on safe cells and 0 elsewhere.
 
@@ -51,7 +51,7 @@ def clearance_prefix_sums(clearance, safe):
     return pw, pwc
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def squared_prefix_sums(clearance, safe):
     """Row-wise prefix sums of w*col^2, for the density only (so it can go once that is done)."""
     height, width = safe.shape
@@ -65,7 +65,7 @@ def squared_prefix_sums(clearance, safe):
     return pwcc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _disc_row(halfwidths, radius, r, c, dr, height, width):
     # Row r + dr of the disc around (r, c), clipped to the grid, as (row, first col, end col);
     # the span is empty (end <= first) where the row is off the grid.
@@ -76,7 +76,7 @@ def _disc_row(halfwidths, radius, r, c, dr, height, width):
     return rr, max(c - h, 0), min(c + h + 1, width)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _disc_moments(pw, pwc, halfwidths, radius, r, c):
     height = pw.shape[0]
     width = pw.shape[1] - 1
@@ -94,7 +94,7 @@ def _disc_moments(pw, pwc, halfwidths, radius, r, c):
     return sw, swr, swc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _literal_centroid(clearance, safe, radius, r, c):
     # Paper eq. (6): the clearance scales the coordinates inside the kernel's
     # argument; with the Epanechnikov g constant, the centroid is the plain mean
@@ -123,7 +123,7 @@ def _literal_centroid(clearance, safe, radius, r, c):
     return n, sr, sc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_is_clear(safe, r0, c0, r1, c1):
     """True if the Bresenham segment between two cells crosses only safe cells.
 
@@ -161,7 +161,7 @@ def segment_is_clear(safe, r0, c0, r1, c1):
                 return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _densest_neighbour(r, c, density, safe):
     # The 8-neighbour of strictly higher density, if any (ties to the lower index).
     height, width = safe.shape
@@ -179,7 +179,7 @@ def _densest_neighbour(r, c, density, safe):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _direction_index(sr, sc):
     # Nearest of the eight unit steps to the vector (sr, sc); rows grow downwards.
     angle = np.arctan2(-sr, sc)
@@ -187,7 +187,7 @@ def _direction_index(sr, sc):
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths, bandwidth, epsilon, literal):
     height, width = safe.shape
     full_r = 0.0
@@ -235,7 +235,7 @@ def _next_of(r, c, clearance, density, safe, pw, pwc, halfwidths, bandwidth, eps
     return ISOLATED
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, literal, cells):
     """Successor of the given working cells under one constrained mean-shift step.
 
@@ -280,7 +280,7 @@ def mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon, 
     return next_cell
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _halfwidth_table(radius):
     table = np.zeros((radius + 1, radius + 1), dtype=np.int64)
     for r in range(radius + 1):
@@ -289,7 +289,7 @@ def _halfwidth_table(radius):
     return table
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def kernel_density(safe, prefix, squares, bandwidth, cells):
     """Clearance-weighted Epanechnikov density of the given safe cells (eq. 3 with weights).
 
@@ -322,7 +322,7 @@ def kernel_density(safe, prefix, squares, bandwidth, cells):
     return density
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def resolve_chains(next_cell, density, max_iterations):
     """Follow every chain of successors to its end.
 
@@ -416,7 +416,7 @@ def resolve_chains(next_cell, density, max_iterations):
     return root, steps
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fuse_modes(modes, density, safe, next_cell, bandwidth):
     """Fuse modes closer than the bandwidth that see each other (paper Sec. 3.2).
 
@@ -462,7 +462,7 @@ def fuse_modes(modes, density, safe, next_cell, bandwidth):
     return parent
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def assign_basins(root, steps, modes, parent):
     """Basin of every cell after the fusion of modes, and its steps to the basin's mode.
 
@@ -510,7 +510,7 @@ def assign_basins(root, steps, modes, parent):
     return basin_of_cell, new_steps, standing
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def flatten_plateaus(next_cell, top_label, centrality, bandwidth):
     """Make each flat top of the density one mode: its cells hop along a tree to its centre.
 
@@ -603,7 +603,7 @@ def flat_density(bandwidth):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def paths_through(marked, next_cell, steps):
     """``marked`` cells and every cell whose convergence path passes through one of them.
 

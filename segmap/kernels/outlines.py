@@ -25,7 +25,7 @@ _DR = np.array([0, -1, 0, 1], dtype=np.int64)
 _DC = np.array([1, 0, -1, 0], dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(parent, i):
     root = i
     while parent[root] != root:
@@ -37,7 +37,7 @@ def _find(parent, i):
     return root
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _owner(vertex, direction, width):
     # The cell on the left of the edge that leaves corner ``vertex`` in ``direction``.
     r = vertex // (width + 1)
@@ -192,7 +192,7 @@ def label_outlines(labels):
             ring_piece[:n_rings], ring_area[:n_rings])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _emit(stack, lo, hi, corners, starts, n_corners, n_rings, ring_label, ring_piece,
           ring_area, label, piece, width):
     # Ring stack[lo:hi] becomes ring number n_rings.

@@ -26,7 +26,7 @@ _NEIGHBOUR_COSTS = np.array([_SQRT2, 1.0, _SQRT2, 1.0, 1.0, _SQRT2, 1.0, _SQRT2]
 
 
 # -- segments ---------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _axis_cells(value):
     # The one or two cell indices whose closed interval holds ``value``.
     shifted = value + 0.5
@@ -36,7 +36,7 @@ def _axis_cells(value):
     return int(low), int(low)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point_clearance(passable, distance, r, c):
     # Largest clearance among the passable cells whose closed square holds the
     # point; -1 when there is none (the point is inside an obstacle).
@@ -52,7 +52,7 @@ def _point_clearance(passable, distance, r, c):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grid_lines(a0, a1):
     # The cell boundaries (half-integers) strictly between a0 and a1 along one
     # axis: the first one and how many.
@@ -69,7 +69,7 @@ def _grid_lines(a0, a1):
     return first, count
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cut(a0, delta, first, count, k):
     # The fraction of the segment at its k-th crossing of this axis's lines,
     # crossings taken in the order the segment meets them.
@@ -77,7 +77,7 @@ def _cut(a0, delta, first, count, k):
     return (line - a0) / delta
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_clearance(passable, distance, r0, c0, r1, c1):
     """Whether a segment is free at full resolution, and its least clearance.
 
@@ -131,7 +131,7 @@ def segment_clearance(passable, distance, r0, c0, r1, c1):
             return lowest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def polyline_clearances(passable, distance, rows, cols):
     """:func:`segment_clearance` of every segment of a polyline (n points, n - 1 values)."""
     n = rows.shape[0]
@@ -141,7 +141,7 @@ def polyline_clearances(passable, distance, rows, cols):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def point_clearances(passable, distance, rows, cols):
     """Clearance of each point (-1 inside an obstacle), as :func:`segment_clearance` of a point."""
     out = np.empty(rows.shape[0])
@@ -150,7 +150,7 @@ def point_clearances(passable, distance, rows, cols):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def string_pull(passable, distance, rows, cols):
     """Indices of the points kept when a free polyline is pulled taut.
 
@@ -161,7 +161,7 @@ def string_pull(passable, distance, rows, cols):
     return _pull(passable, distance, rows, cols, False)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pull_keeping_clearance(passable, distance, rows, cols):
     """Like :func:`string_pull`, but a shortcut is taken only where its least
     clearance is at least that of the part of the polyline it replaces.
@@ -173,7 +173,7 @@ def pull_keeping_clearance(passable, distance, rows, cols):
     return _pull(passable, distance, rows, cols, True)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pull(passable, distance, rows, cols, keep_clearance):
     n = rows.shape[0]
     keep = np.empty(n, dtype=np.int64)
@@ -207,7 +207,7 @@ def _pull(passable, distance, rows, cols, keep_clearance):
     return keep[:m]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def drop_collinear(rows, cols):
     """Indices of the points kept once repeated points and points on a straight run are dropped.
 
@@ -239,7 +239,7 @@ def drop_collinear(rows, cols):
 
 
 # -- convergence chains -------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def chain_of(next_cell, steps, start):
     """Working cells from ``start`` to its mode, following the successors."""
     count = steps[start] + 1 if steps[start] >= 0 else 1
@@ -318,7 +318,7 @@ def chain_measures(next_cell, steps, pose_rows, pose_cols, passable, distance, s
     return length, lowest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def point_components(component, rows, cols):
     """The free-space component of each point: that of the passable cells whose
     closed squares hold it, 0 for a point inside an obstacle or a NaN point.
@@ -351,7 +351,7 @@ def point_components(component, rows, cols):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shared_tail(a, b):
     """How many cells two convergence chains share at their ends.
 
@@ -502,7 +502,7 @@ def descent_field(passable, labels, seed, distance):
     return parent, root, basin, length, lowest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest, fixed,
              any_label):
     # The search of descent_field from the cells on the heap; ``fixed`` cells
@@ -537,7 +537,7 @@ def _descend(heap, passable, labels, seed, distance, parent, root, basin, length
                 heapq.heappush(heap, (-nb, nd, np.int64(j)))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def follow_parents(parent, start):
     """Flat cells from ``start`` along ``parent`` until a cell without one."""
     count = 1
@@ -581,7 +581,7 @@ def widest_cell_path(passable, distance, sources, targets, window):
     return _cell_search(passable, distance, sources, targets, window, True)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cell_search(passable, distance, sources, targets, window, widest):
     height, width = passable.shape
     r0 = max(window[0], 0)
@@ -672,7 +672,7 @@ def _cell_search(passable, distance, sources, targets, window, widest):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _octile_to(r, c, target_rows, target_cols, n_targets):
     best = np.inf
     for t in range(n_targets):
@@ -685,7 +685,7 @@ def _octile_to(r, c, target_rows, target_cols, n_targets):
 
 
 # -- the best achievable clearance ---------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(parent, i):
     root = i
     while parent[root] != root:
@@ -697,7 +697,7 @@ def _find(parent, i):
     return root
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bottleneck_clearances(passable, distance, starts, goals):
     """The max-min clearance over all 8-connected free paths between cell pairs.
 
