@@ -7,7 +7,7 @@ import numpy as np
 
 from .clearance import WorkingGrid, build_working_grid, outside_space
 from .grid import FREE, OCCUPIED, OccupancyGrid
-from .kernels.labels import distance_to_false
+from .kernels.labels import count_labels, distance_to_false, lookup
 from .furniture import label_furniture
 from .fusion import ConvexityTest, fuse_by_saddle, near_border_widths
 from .geometry import thin_parts
@@ -108,7 +108,7 @@ def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lamb
                                       below=params.convex_fusion_below,
                                       max_loss=params.convexity_loss)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
-    cell_counts = np.bincount(basin_labels[basin_labels >= 0], minlength=n_basins).astype(float)
+    cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
     lap("merge")
@@ -119,7 +119,7 @@ def _coarse_regions(mean_shift, partition, shape):
     """Region (root basin) of each working cell, -1 for none or a dropped region."""
     roots = partition.roots()
     root = np.where(partition.dropped[roots], -1, roots).astype(np.int32)
-    return np.append(root, np.int32(-1))[mean_shift.basin_of_cell].reshape(shape)
+    return lookup(root, mean_shift.basin_of_cell.reshape(shape), np.int32(-1))
 
 
 def segment(grid, params=None):
@@ -174,7 +174,7 @@ def segment(grid, params=None):
                              ratio=params.stem_ratio,
                              min_cells=params.min_region_area / working.resolution ** 2)
         if stems.any():
-            mean_shift = rerun_within(mean_shift, working, params, stems)
+            mean_shift = rerun_within(mean_shift, working, params, stems, reuse=True)
             lap("stems")
             basin_labels, partition = group_basins(grid, params, working, mean_shift, fillable,
                                                    distance, lap)

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .grid import OCCUPIED, UNKNOWN
-from .kernels.labels import (components, distance_to_false, gaussian_smooth, label_maxima,
-                             pool_blocks)
+from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
+                             label_maxima, lookup, pool_blocks)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
@@ -92,7 +92,7 @@ def outside_space(cells):
     touching = np.zeros(count + 1, dtype=bool)
     touching[edge] = True
     touching[0] = False
-    return touching[pieces]
+    return lookup(touching, pieces, False)
 
 
 def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None,
@@ -125,11 +125,19 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     disc. A table or a plant is compact; a piece of wall between two doors is
     not, and it is what makes them doors.
     """
+    if not mask.any():
+        return mask
+    box = _bounding_box(mask)
+    if mask[box].size < mask.size:  # a sparse mask (furniture's claims) is worked on in its box
+        kept = np.zeros_like(mask)
+        kept[box] = remove_small_components(np.ascontiguousarray(mask[box]), max_cells,
+                                            max_elongation)
+        return kept
     labels = components(np.ascontiguousarray(mask))
     count = int(labels.max()) if labels.size else 0
     if count == 0:
         return mask
-    sizes = np.bincount(labels.ravel())
+    sizes = count_labels(labels, count + 1, np.zeros((0, 0), dtype=bool))
     small = sizes <= max_cells
     small[0] = False
     if max_elongation is not None:
@@ -144,7 +152,7 @@ def remove_small_components(mask, max_cells, max_elongation=None):
             radius = label_maxima(distance_to_false(inside > 0), inside, count)
             k = np.flatnonzero(doubtful)
             small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
-    return mask & ~small[labels]
+    return mask & ~lookup(small, labels, False)
 
 
 def _bounding_box(mask):

@@ -34,7 +34,7 @@ import numpy as np
 
 from .clearance import remove_small_components
 from .geometry import RowExtents, cell_corners, convex_hull, opening, within
-from .kernels.labels import border_cells, label_pieces
+from .kernels.labels import border_cells, label_pieces, lookup, count_labels
 
 
 #: A region gets an outline only if it fills at least this share of its convex hull: bent
@@ -88,10 +88,14 @@ def label_furniture(labels, claimable, resolution, *, passage, max_area, solidit
     core = (labels > 0) & ~near_other_region(labels, 2.0 * passage / resolution)
     claim = np.zeros(labels.shape, dtype=np.int32)
     claims = np.zeros(labels.shape, dtype=np.uint8)
-    sizes = np.bincount(labels.ravel())
+    sizes = count_labels(labels, int(labels.max()) + 1, np.zeros((0, 0), dtype=bool))
     # Outlines from every region's row extents at once; only a room-like region's outline
     # (convex, so its box is about its area) is then filled in.
-    extents = RowExtents(np.where(core, labels, 0) - 1)
+    core_labels = labels.astype(np.int32, copy=True)  # in place: one full-size array, not three
+    core_labels -= 1
+    core_labels[~core] = -1
+    extents = RowExtents(core_labels)
+    del core_labels
     for region in range(1, sizes.shape[0]):
         outline = outline_of_corners(extents.corners(region - 1), sizes[region],
                                      solidity, rectangularity)
@@ -135,7 +139,7 @@ def touching_their_region(labels, claimed):
             r, c = np.where(inside, r, 0), np.where(inside, c, 0)
             touches = inside & (labels[r, c] == own) & ~claimed[r, c]
             attached[pieces.ravel()[cells[touches]]] = True
-    return claimed & attached[pieces]
+    return lookup(attached, pieces, False)
 
 
 def near_other_region(labels, margin):

@@ -40,7 +40,7 @@ import itertools
 import numpy as np
 
 from .geometry import RowExtents, convex_hull, elongation
-from .kernels.labels import border_cells, label_maxima, near_border_peaks
+from .kernels.labels import border_cells, count_labels, label_maxima, near_border_peaks
 
 
 #: A border scoring at least this is a cut across one open space, however the regions beside
@@ -85,7 +85,7 @@ class ConvexityTest:
         self.compact_elongation = ROOM_LIKE if compact_elongation is None else compact_elongation
         labels = np.ascontiguousarray(basin_labels, dtype=np.int32)
         self._extents = RowExtents(labels)
-        self._cells = np.bincount(labels[labels >= 0], minlength=n_basins)
+        self._cells = count_labels(labels, n_basins, np.zeros((0, 0), dtype=bool))
         self._widest = label_maxima(np.ascontiguousarray(distance, dtype=np.float64), labels + 1,
                                     n_basins)[1:]
         self._members = {}

@@ -130,7 +130,7 @@ def run_mean_shift(working, params):
                      basin_mode=standing.astype(np.int64), stats=stats)
 
 
-def rerun_within(mean_shift, working, params, cells):
+def rerun_within(mean_shift, working, params, cells, reuse=False):
     """The mean-shift again, with ``cells`` shifting among themselves only.
 
     The cells of ``cells`` (and every cell whose convergence path passes
@@ -144,6 +144,10 @@ def rerun_within(mean_shift, working, params, cells):
     working : WorkingGrid
     params : Params
     cells : ndarray of bool, shape working.shape
+    reuse : bool
+        Write into ``mean_shift``'s arrays instead of copies of them, for a
+        caller that has no more use for it: on a large map the copies are
+        what the peak memory is made of.
 
     Returns
     -------
@@ -183,8 +187,9 @@ def rerun_within(mean_shift, working, params, cells):
     local_to_new = np.append(new_id[kept.shape[0]:], np.int32(-1))
     basin_of_cell = old_to_new[mean_shift.basin_of_cell]
     basin_of_cell[cells_changed] = local_to_new[local.basin_of_cell[changed]]
-    next_cell, density, steps = (mean_shift.next_cell.copy(), mean_shift.density.copy(),
-                                 mean_shift.steps.copy())
+    next_cell, density, steps = mean_shift.next_cell, mean_shift.density, mean_shift.steps
+    if not reuse:
+        next_cell, density, steps = next_cell.copy(), density.copy(), steps.copy()
     next_cell[cells_changed] = in_grid(local.next_cell[changed])
     density[cells_changed] = local.density[changed]
     steps[cells_changed] = local.steps[changed]

@@ -13,8 +13,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .kernels.fill import clearance_fill
-from .kernels.labels import (border_saddles, label_maxima, largest_piece_of_each_label,
-                             nearest_cells, upsample_labels)
+from .kernels.labels import (border_saddles, count_labels, label_maxima,
+                             largest_piece_of_each_label, lookup, nearest_cells, upsample_labels)
 
 
 @dataclass(frozen=True)
@@ -112,8 +112,8 @@ def keep_regions_whole(basin_labels, partition, fillable, distance):
         Number of cells cleared.
     """
     roots = partition.roots()
-    region = np.append(np.where(partition.dropped[roots], -1, roots), -1).astype(np.int32)
-    region = region[basin_labels]
+    region = np.where(partition.dropped[roots], -1, roots).astype(np.int32)
+    region = lookup(region, basin_labels, np.int32(-1))
     region += 1
     stray = (region > 0) & ~largest_pieces(region)
     del region
@@ -247,7 +247,7 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     roots = partition.roots()
     # A region needs a free cell for its centre: one made of clutter alone is none.
     free = (basin_labels >= 0) & (distance_m > 0)
-    free_cells = np.bincount(basin_labels[free], minlength=n_basins)
+    free_cells = count_labels(basin_labels, n_basins, free)
     alive = ~partition.dropped[roots] & (np.bincount(roots, weights=free_cells,
                                                      minlength=n_basins)[roots] > 0)
     # The representative basin of a region is its densest mode (the lowest index among equals).
@@ -268,11 +268,12 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     id_of_root = np.zeros(n_basins, dtype=np.int32)
     id_of_root[roots[representative]] = np.arange(1, n_regions + 1, dtype=np.int32)
     region_of_basin = np.append(np.where(alive, id_of_root[roots], 0), 0).astype(np.int32)
-    labels = region_of_basin[basin_labels]  # -1 (no basin) picks the trailing 0
+    labels = lookup(region_of_basin, basin_labels, np.int32(0))
 
-    n_cells = np.bincount(labels.ravel(), minlength=n_regions + 1)
+    n_cells = count_labels(labels, n_regions + 1, np.zeros((0, 0), dtype=bool))
     max_dist = label_maxima(distance_m, labels, n_regions)[1:]
-    coarse_region = region_of_basin[mean_shift.basin_of_cell]
+    coarse_region = lookup(region_of_basin, mean_shift.basin_of_cell.reshape(working.shape),
+                           np.int32(0)).ravel()
     max_clear = label_maxima(working.clearance.ravel(), coarse_region, n_regions)[1:]
     centres = region_centre_cells(working, mean_shift.basin_mode[representative], distance_m,
                                   labels)
@@ -294,7 +295,7 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
 
 def recount_cells(regions, labels, resolution):
     """``regions`` with ``n_cells`` and ``area_m2`` counted again from ``labels``."""
-    n_cells = np.bincount(labels.ravel(), minlength=len(regions) + 1)
+    n_cells = count_labels(labels, len(regions) + 1, np.zeros((0, 0), dtype=bool))
     return [replace(region, n_cells=int(n_cells[region.id]),
                     area_m2=float(n_cells[region.id] * resolution ** 2)) for region in regions]
 

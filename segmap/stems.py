@@ -21,8 +21,8 @@ Bormann precision 97.6 -> 97.5; the second grouping costs Freiburg101 about
 import numpy as np
 
 from .geometry import elongation
-from .kernels.labels import (compare_to_label_values, distance_within_labels, label_maxima,
-                             label_pieces)
+from .kernels.labels import (compare_within_labels, count_labels, label_maxima, label_pieces,
+                             lookup)
 
 
 #: A stem is a corridor: its area is at least this many times the square of its widest point's
@@ -38,7 +38,7 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=No
     stays in its body when a disc centre of that region (a cell farther than
     the region's radius from the region's outside) lies within the radius.
     Both distances are measured within the labels
-    (:func:`segmap.kernels.labels.distance_within_labels`), so the cost is
+    (:func:`segmap.kernels.labels.compare_within_labels`), so the cost is
     linear in the grid however many regions there are and however far their
     bounding boxes overlap (a ring track's regions each span the whole map).
 
@@ -68,23 +68,25 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=No
         return np.zeros(labels.shape, dtype=bool)
     clearance = np.ascontiguousarray(clearance, dtype=np.float64)
     n_regions = int(labels.max()) + 1
-    sizes = np.bincount(labels[labelled], minlength=n_regions)
+    sizes = count_labels(labels, n_regions, np.zeros((0, 0), dtype=bool))
     widest = label_maxima(clearance, labels + 1, n_regions)[1:]
     radius = ratio * np.maximum(widest, 0.0)
-    centres = compare_to_label_values(
-        distance_within_labels(labels, np.zeros(labels.shape, dtype=bool), True), labels, radius, True)
-    body = compare_to_label_values(distance_within_labels(labels, centres, False), labels, radius,
-                                   False)
+    centres = compare_within_labels(labels, np.zeros(labels.shape, dtype=bool), True, radius, True)
+    body = compare_within_labels(labels, centres, False, radius, False)
     del centres
-    body_sizes = np.bincount(labels[body], minlength=n_regions)
+    body_sizes = count_labels(labels, n_regions, body)
     eligible = (sizes >= 2 * min_cells) & (body_sizes >= min_cells)
-    thin = labelled & ~body & np.append(eligible, False)[labels]
-    parts, count = label_pieces(np.where(thin, labels, -1).astype(np.int32))
+    thin = lookup(eligible, labels, False)
+    thin &= ~body
+    thin_labels = labels.copy()  # in place: one full-size array at a time
+    thin_labels[~thin] = -1
+    parts, count = label_pieces(thin_labels)
+    del thin_labels
     if count == 0:
         return thin
-    part_sizes = np.bincount(parts.ravel(), minlength=count + 1)
+    part_sizes = count_labels(parts, count + 1, np.zeros((0, 0), dtype=bool))
     part_widest = label_maxima(clearance, parts, count)
     keep = (part_sizes >= min_cells) & (elongation(part_sizes, np.maximum(part_widest, 0.0))
                                          >= min_elongation)
     keep[0] = False
-    return keep[parts]
+    return lookup(keep, parts, False)

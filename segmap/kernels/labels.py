@@ -299,36 +299,10 @@ def _envelope_over(f, positions, count, lo, hi, out, v, z):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def distance_within_labels(labels, seeds, edges_are_seeds):
-    """Distance (cells) from every labelled cell to the nearest seed of its own label.
-
-    Distances are measured along an L-shaped way through the cell's label: a
-    straight run down (or up) its column, then along its row, both within
-    runs of cells of that label. For the two uses below that is the exact
-    Euclidean answer:
-
-    * ``edges_are_seeds`` and no ``seeds``: the distance to the nearest cell
-      of another label (or no label, or beyond the grid), exactly as
-      :func:`distance_to_false` of each label's mask, for every label at once;
-    * ``seeds`` that are the centres of discs lying inside their label (an
-      opening's eroded cells): the distance to the nearest centre, exact
-      wherever it is within the centre's disc, since the L-shaped way from a
-      cell to a centre that covers it never leaves the disc.
-
-    Parameters
-    ----------
-    labels : ndarray of int32, shape (H, W)
-        Labels ``>= 0``; cells below 0 belong to none (their distance is 0).
-    seeds : ndarray of bool, shape (H, W)
-        Cells at distance 0.
-    edges_are_seeds : bool
-        Whether the cells just outside a label's runs count as seeds.
-
-    Returns
-    -------
-    ndarray of float64, shape (H, W)
-        ``inf`` where a label holds no seed (and its edges are none).
-    """
+def _within_labels(labels, seeds, edges_are_seeds, thresholds, mode):
+    # distance_within_labels (mode 0: the distances) and compare_within_labels
+    # (mode 1: distance > its label's threshold, mode 2: <=), which never holds
+    # the full-size distances.
     height, width = labels.shape
     column = np.empty((height, width), dtype=np.float32)  # whole numbers of cells, or _INF
     edge = 0.0 if edges_are_seeds else _INF
@@ -371,7 +345,8 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
                 last[c - c0] = value
                 if value < column[r, c]:
                     column[r, c] = value
-    dist = np.empty((height, width))
+    dist = np.empty((height, width) if mode == 0 else (0, 0))
+    flags = np.zeros((height, width) if mode != 0 else (0, 0), dtype=np.bool_)
     for r in prange(height):
         f = np.empty(width + 2)
         positions = np.empty(width + 2, dtype=np.int64)
@@ -382,7 +357,8 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
         while c < width:
             a = labels[r, c]
             if a < 0:
-                dist[r, c] = 0.0
+                if mode == 0:
+                    dist[r, c] = 0.0
                 c += 1
                 continue
             start = c
@@ -406,12 +382,66 @@ def distance_within_labels(labels, seeds, edges_are_seeds):
                 count += 1
             if count == 0:
                 for x in range(start, c):
-                    dist[r, x] = np.inf
+                    if mode == 0:
+                        dist[r, x] = np.inf
+                    else:
+                        flags[r, x] = mode == 1
                 continue
             _envelope_over(f, positions, count, start + 1, c, out, v, z)
             for x in range(start, c):
-                dist[r, x] = np.sqrt(out[x - start])
-    return dist
+                d = np.sqrt(out[x - start])
+                if mode == 0:
+                    dist[r, x] = d
+                elif mode == 1:
+                    flags[r, x] = d > thresholds[a]
+                else:
+                    flags[r, x] = d <= thresholds[a]
+    return dist, flags
+
+
+def distance_within_labels(labels, seeds, edges_are_seeds):
+    """Distance (cells) from every labelled cell to the nearest seed of its own label.
+
+    Distances are measured along an L-shaped way through the cell's label: a
+    straight run down (or up) its column, then along its row, both within
+    runs of cells of that label. For the two uses below that is the exact
+    Euclidean answer:
+
+    * ``edges_are_seeds`` and no ``seeds``: the distance to the nearest cell
+      of another label (or no label, or beyond the grid), exactly as
+      :func:`distance_to_false` of each label's mask, for every label at once;
+    * ``seeds`` that are the centres of discs lying inside their label (an
+      opening's eroded cells): the distance to the nearest centre, exact
+      wherever it is within the centre's disc, since the L-shaped way from a
+      cell to a centre that covers it never leaves the disc.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        Labels ``>= 0``; cells below 0 belong to none (their distance is 0).
+    seeds : ndarray of bool, shape (H, W)
+        Cells at distance 0.
+    edges_are_seeds : bool
+        Whether the cells just outside a label's runs count as seeds.
+
+    Returns
+    -------
+    ndarray of float64, shape (H, W)
+        ``inf`` where a label holds no seed (and its edges are none).
+    """
+    return _within_labels(labels, seeds, edges_are_seeds, np.zeros(1), 0)[0]
+
+
+def compare_within_labels(labels, seeds, edges_are_seeds, thresholds, above):
+    """Whether each labelled cell's :func:`distance_within_labels` is above its label's threshold.
+
+    ``distance > thresholds[label]`` with ``above``, ``distance <= thresholds[label]``
+    without; False off the labels. The same as comparing the distances, without
+    holding them (8 bytes a cell).
+    """
+    return _within_labels(labels, seeds, edges_are_seeds,
+                          np.ascontiguousarray(thresholds, dtype=np.float64), 1 if above else 2)[1]
+
 
 
 @njit(cache=True, nogil=True)
@@ -533,24 +563,6 @@ def nearest_cells(labels, usable, target_rows, target_cols, wanted):
                 best_d[k - 1] = d
                 best[k - 1] = r * width + c
     return best
-
-
-@njit(cache=True, parallel=True, nogil=True)
-def compare_to_label_values(values, labels, thresholds, above):
-    """``values > thresholds[label]`` (``above``) or ``values <= thresholds[label]`` per labelled cell.
-
-    False where a cell has no label (below 0). The same as indexing
-    ``thresholds`` by ``labels`` and comparing, without the full-size
-    array of thresholds that would take.
-    """
-    height, width = labels.shape
-    out = np.zeros((height, width), dtype=np.bool_)
-    for r in prange(height):
-        for c in range(width):
-            k = labels[r, c]
-            if k >= 0:
-                out[r, c] = values[r, c] > thresholds[k] if above else values[r, c] <= thresholds[k]
-    return out
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -890,3 +902,38 @@ def monotone_chain(xs, ys):
         hull[k] = i
         k += 1
     return hull[:k - 1]
+
+
+@njit(cache=True, nogil=True)
+def count_labels(labels, n_labels, where):
+    """How many cells carry each label 0..n_labels-1 (negative labels none), among ``where``'s.
+
+    ``np.bincount`` of a full-size label image first turns it into 8-byte
+    indices, a full-size temporary; this counts in place. ``where`` of shape
+    (0, 0) counts every cell.
+    """
+    counts = np.zeros(n_labels, dtype=np.int64)
+    flat = labels.ravel()
+    every = where.size == 0
+    mask = where.ravel()
+    for i in range(flat.shape[0]):
+        k = flat[i]
+        if 0 <= k < n_labels and (every or mask[i]):
+            counts[k] += 1
+    return counts
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def lookup(table, labels, fill):
+    """``table[labels]``, and ``fill`` where a label is negative, without an index temporary.
+
+    Fancy indexing by a full-size int32 image first copies it into 8-byte
+    indices; this reads it as it is.
+    """
+    height, width = labels.shape
+    out = np.empty((height, width), dtype=table.dtype)
+    for r in prange(height):
+        for c in range(width):
+            k = labels[r, c]
+            out[r, c] = table[k] if k >= 0 else fill
+    return out
