@@ -191,13 +191,20 @@ def segment(grid, params=None):
     else:
         del distance
         distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
+    del open_space, passable
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")
     if params.label_obstacles:
         # Furniture stands inside the building: the unknown space around the map is not claimed.
         outside = working.outside if working.outside is not None else outside_space(grid.cells)
-        claimable = ~(labelled | (labels > 0) | outside)
+        # In place, and without the masks it was made of: on a large map this stage holds the
+        # peak memory.
+        claimable = labels > 0
+        claimable |= labelled
+        del labelled
+        claimable |= outside
+        np.logical_not(claimable, out=claimable)
         labels = label_furniture(labels, claimable, grid.resolution,
                                  passage=params.passage_width,
                                  max_area=params.furniture_max_area)

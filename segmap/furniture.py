@@ -85,17 +85,18 @@ def label_furniture(labels, claimable, resolution, *, passage, max_area, solidit
     claimable = np.asarray(claimable, dtype=bool) & (labels == 0)
     if not labels.size or int(labels.max()) == 0 or not claimable.any():
         return labels.astype(np.int32, copy=True)
-    core = (labels > 0) & ~near_other_region(labels, 2.0 * passage / resolution)
-    claim = np.zeros(labels.shape, dtype=np.int32)
-    claims = np.zeros(labels.shape, dtype=np.uint8)
     sizes = count_labels(labels, int(labels.max()) + 1, np.zeros((0, 0), dtype=bool))
     # Outlines from every region's row extents at once; only a room-like region's outline
-    # (convex, so its box is about its area) is then filled in.
-    core_labels = labels.astype(np.int32, copy=True)  # in place: one full-size array, not three
-    core_labels -= 1
-    core_labels[~core] = -1
+    # (convex, so its box is about its area) is then filled in. One full-size label array
+    # serves the borders and the extents, and is gone before the claims are made: on a
+    # large map this stage holds the peak memory.
+    core_labels = labels.astype(np.int32, copy=True)
+    core_labels -= 1  # -1 = none
+    core_labels[near_other_region(core_labels, 2.0 * passage / resolution)] = -1
     extents = RowExtents(core_labels)
     del core_labels
+    claim = np.zeros(labels.shape, dtype=np.int32)
+    claims = np.zeros(labels.shape, dtype=np.uint8)
     for region in range(1, sizes.shape[0]):
         outline = outline_of_corners(extents.corners(region - 1), sizes[region],
                                      solidity, rectangularity)
@@ -124,7 +125,9 @@ def touching_their_region(labels, claimed):
     A claimed piece that touches no cell of its region (another region or a
     sliver lies between) is not that region's furniture.
     """
-    pieces, count = label_pieces(np.where(claimed, labels, -1).astype(np.int32))
+    marked = np.where(claimed, labels, np.int32(-1)).astype(np.int32, copy=False)
+    pieces, count = label_pieces(marked)
+    del marked
     if count == 0:
         return claimed
     height, width = labels.shape
@@ -143,9 +146,11 @@ def touching_their_region(labels, claimed):
 
 
 def near_other_region(labels, margin):
-    """Cells within ``margin`` (cells) of a place where two regions touch (8-neighbours)."""
-    # border_cells takes -1 for "no label".
-    cells, _ = border_cells(np.ascontiguousarray(labels, dtype=np.int32) - 1)
+    """Cells within ``margin`` (cells) of a place where two regions touch (8-neighbours).
+
+    ``labels``: int32 regions from 0, -1 for none.
+    """
+    cells, _ = border_cells(np.ascontiguousarray(labels, dtype=np.int32))
     border = np.zeros(labels.shape, dtype=bool)
     border.ravel()[cells] = True
     return within(border, margin)
