@@ -240,6 +240,15 @@ def stage_split(maps, repeats):
     return rows
 
 
+def startup_cost(path, repeats):
+    """Best-of-``repeats`` wall seconds of a ``segmap segment`` command on one map, start included."""
+    env = _env_with_path(ROOT)
+    with tempfile.TemporaryDirectory(prefix="segmap-bench-start-") as scratch:
+        runs = [timed(segmap_command([path], Path(scratch) / str(run)), env, "segmap segment")[0]
+                for run in range(repeats + 1)]
+    return min(runs[1:])
+
+
 def _verdict(ok):
     return "PASS" if ok else "FAIL"
 
@@ -279,13 +288,17 @@ def main(argv=None):
         print(f"  segmap is {speed_up:.2f}x faster in wall time, {maoris_cpu / segmap_cpu:.2f}x in CPU time "
               f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     if split:
-        inside = sum(split["per_map"])
-        segment_total = sum(split["segment"])
-        print(f"  in that segmap run, per map: segment() {segment_total / count:.3f} s, loading and "
-              f"writing {(inside - segment_total) / count:.3f} s; process start, imports and the numba "
-              f"cache {segmap_seconds - inside:.2f} s per command")
+        print(f"  in that segmap run, segment() took {sum(split['segment']) / count:.3f} s per map "
+              f"(segmentation.json's timings); each map's outputs are written on a second thread "
+              f"while the next map is segmented, so the per-map times overlap")
 
     rows = stage_split(maps, args.repeats)
+    name, load, seg, write = min(rows, key=lambda row: row[2])
+    one_map = startup_cost(next(p for p in maps if p.stem == name), args.repeats)
+    print(f"  process start, imports and the first use of every kernel (the numba cache): "
+          f"{one_map - (load + seg + write):.2f} s per command, {(one_map - (load + seg + write)) / count:.3f} "
+          f"s of each of the {count} maps  [a one-map command on {name}: {one_map:.2f} s; the same work "
+          f"warm in one process: {load + seg + write:.2f} s]")
     print(f"\nPer map in this process, best of {args.repeats}: load_map, segment(), writing all outputs")
     print(f"{'map':<18} {'load s':>8} {'segment s':>10} {'write s':>8} {'write/segment':>14}")
     for name, load, seg, write in rows:
