@@ -236,7 +236,7 @@ _RETIRED = {
     "label_furniture": "fill, label_clutter and label_furniture are now labelling: rooms, free or safe",
     "fill_order": "the fill always takes the widest space first now",
     "fusion_reach": "fusion_reach follows from sigma now (the Gaussian's reach)",
-    "convex_fusion_below": "the convexity test applies below the midpoint of fusion_ratio and 1; "
+    "convex_fusion_below": "the convexity test applies below segmap.fusion.SURE_FUSION now; "
                            "convexity_loss: null switches it off",
     "stem_min_area": "the smallest stem is min_region_area now",
     "sliver_area": "sliver_area and the furniture widths follow from sliver_width now",

@@ -149,45 +149,69 @@ def labels_png(labels):
     return png_bytes(np.ascontiguousarray(labels, dtype=np.uint16))
 
 
-def regions_rgb(labels, cells):
-    """Colour image: each region its colour, obstacles black, unknown grey, unlabelled free white.
+def regions_table(n_regions):
+    """Colours of ``regions.png``: row ``label * 3 + state`` for labels 0..n and the three cell states.
 
-    Obstacle and unknown cells given to a region (clutter, furniture) take a
-    darker shade of its colour, so they stay visible as obstacles.
+    Each region its colour, the obstacle and unknown cells given to it (clutter,
+    furniture) a darker shade of it, so they stay visible as obstacles; cells of
+    no region free white, obstacles black, unknown grey.
     """
-    n = int(labels.max()) if labels.size else 0
-    table = np.repeat(region_colours(n)[:, None, :], 3, axis=1)
+    table = np.repeat(region_colours(n_regions)[:, None, :], 3, axis=1)
     table[:, OCCUPIED] //= 2
     table[:, UNKNOWN] //= 2
     table[0] = _GREY_OF_STATE[:, None]
-    return _lookup(table.reshape(-1, 3), labels, cells)
+    return table.reshape(-1, 3)
 
 
-def _lookup(table, labels, cells):
-    # The colour of each pixel from a table of (n + 1) labels x 3 cell states
-    # (FREE = 0, OCCUPIED = 1, UNKNOWN = 2), row ``label * 3 + state``.
-    # np.take along the rows is about three times as fast as fancy indexing;
-    # 32-bit indices halve the temporary of a large map.
+def regions_rgb(labels, cells):
+    """Colour image: each region its colour, obstacles black, unknown grey, unlabelled free white.
+
+    See :func:`regions_table`.
+    """
+    return np.take(regions_table(_n_labels(labels)), table_index(labels, cells), axis=0)
+
+
+def table_index(labels, cells):
+    """Row of each pixel in a table of (n + 1) labels x 3 cell states: ``label * 3 + state``.
+
+    In 32 bits, which halves the temporary of a large map; ``np.take`` along
+    a table's rows is about three times as fast as fancy indexing.
+    """
     index = labels.astype(np.int32)
     index *= 3
     index += cells
-    return np.take(table, index, axis=0)
+    return index
 
 
-def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
-    """The map with the regions translucent over it and each centre marked.
+def _n_labels(labels):
+    return int(labels.max()) if labels.size else 0
 
-    ``centres`` are fractional (row, col) pairs in the image frame.
+
+#: Rows of the overlay's table after the (n + 1) x 3 blended colours: the centre markers' fill
+#: and ring.
+_MARKER_FILL, _MARKER_RING = (255, 255, 255), (20, 20, 20)
+
+
+def overlay_table(n_regions, alpha=0.45):
+    """Colours of ``overlay.png``: the map's greys with each region's colour blended in at ``alpha``.
+
+    Rows as :func:`regions_table`, then the centre marker's fill and ring.
     """
-    n = int(labels.max()) if labels.size else 0
     # Every pixel is one of (n + 1) labels over one of three cell states: blend
     # the (n + 1) x 3 combinations once and look each pixel up.
     greys = _GREY_OF_STATE.astype(np.float64)[None, :, None]
-    colours = region_colours(n).astype(np.float64)[:, None, :]
-    table = np.where(np.arange(n + 1)[:, None, None] > 0,
-                     (1 - alpha) * greys + alpha * colours, np.broadcast_to(greys, (n + 1, 3, 3)))
+    colours = region_colours(n_regions).astype(np.float64)[:, None, :]
+    table = np.where(np.arange(n_regions + 1)[:, None, None] > 0,
+                     (1 - alpha) * greys + alpha * colours,
+                     np.broadcast_to(greys, (n_regions + 1, 3, 3)))
     table = np.round(table).astype(np.uint8).reshape(-1, 3)
-    out = _lookup(table, labels, cells)
+    return np.concatenate([table, np.array([_MARKER_FILL, _MARKER_RING], dtype=np.uint8)])
+
+
+def overlay_index(labels, cells, centres, marker_radius=None):
+    """Row of :func:`overlay_table` of each pixel, the centres marked (fractional (row, col) pairs)."""
+    index = table_index(labels, cells)
+    fill = 3 * (_n_labels(labels) + 1)
     height, width = labels.shape
     radius = marker_radius or max(2, int(round(min(height, width) / 150)))
     for row, col in centres:
@@ -199,10 +223,38 @@ def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
         rr, cc = np.ogrid[r0:r1, c0:c1]
         disc = (rr - r) ** 2 + (cc - c) ** 2 <= radius ** 2
         ring = disc & ((rr - r) ** 2 + (cc - c) ** 2 > (radius - 1.5) ** 2)
-        patch = out[r0:r1, c0:c1]
-        patch[disc] = (255, 255, 255)
-        patch[ring] = (20, 20, 20)
-    return out
+        patch = index[r0:r1, c0:c1]
+        patch[disc] = fill
+        patch[ring] = fill + 1
+    return index
+
+
+def overlay_rgb(labels, cells, centres, alpha=0.45, marker_radius=None):
+    """The map with the regions translucent over it and each centre marked.
+
+    ``centres`` are fractional (row, col) pairs in the image frame.
+    """
+    return np.take(overlay_table(_n_labels(labels), alpha),
+                   overlay_index(labels, cells, centres, marker_radius), axis=0)
+
+
+def table_png_bytes(index, table):
+    """PNG of the image whose pixels are the rows ``index`` of the colour ``table``.
+
+    A palette PNG where the table has at most 256 colours (the regions of up
+    to 84 regions, the overlay of up to 83): a third of the pixel data, which
+    Pillow deflates without PNG's per-row filters, in about a fifth of the
+    time of the RGB image it decodes to; an RGB PNG otherwise.
+    """
+    if table.shape[0] > 256:
+        return png_bytes(np.take(table, index, axis=0))
+    from PIL import Image
+
+    image = Image.fromarray(index.astype(np.uint8))
+    image.putpalette(np.ascontiguousarray(table, dtype=np.uint8).tobytes())
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG", compress_level=1)
+    return buffer.getvalue()
 
 
 # -- a segmentation's output folder ------------------------------------------
@@ -284,9 +336,10 @@ def _images(segmentation):
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
     row0, col0 = grid.offset
     centres = [(r.row + row0, r.col + col0) for r in segmentation.regions]
+    n = _n_labels(labels)
     return {"labels.png": labels_png(labels),
-            "regions.png": png_bytes(regions_rgb(labels, cells)),
-            "overlay.png": png_bytes(overlay_rgb(labels, cells, centres))}
+            "regions.png": table_png_bytes(table_index(labels, cells), regions_table(n)),
+            "overlay.png": table_png_bytes(overlay_index(labels, cells, centres), overlay_table(n))}
 
 
 def write_segmentation(segmentation, folder, include_timings=True):

@@ -29,7 +29,9 @@ def test_segment_writes_the_output_folder(tmp_path):
     image = Image.open(REPO / "maps" / "office.pgm")
     assert labels.shape == (image.height, image.width)
     assert Image.open(folder / "labels.png").mode.startswith("I")
-    assert Image.open(folder / "regions.png").mode == "RGB"
+    # A palette image while its colours fit in 256 (here), RGB beyond.
+    assert Image.open(folder / "regions.png").mode in ("P", "RGB")
+    assert Image.open(folder / "regions.png").convert("RGB").size == image.size
     assert Image.open(folder / "overlay.png").size == image.size
     record = json.loads((folder / "segmentation.json").read_text())
     ids = [region["id"] for region in record["regions"]]

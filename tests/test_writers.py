@@ -15,7 +15,8 @@ from segmap.api import segment
 from segmap.graph import graphml_bytes, region_graph_parts, region_graphml_bytes, topological_graph
 from segmap.grid import FREE, OCCUPIED, UNKNOWN
 from segmap.io import load_map
-from segmap.writers import map_greys, png_bytes, region_colours, regions_rgb
+from segmap.writers import (map_greys, overlay_index, overlay_rgb, overlay_table, png_bytes, region_colours,
+                            regions_rgb, regions_table, table_index, table_png_bytes)
 
 
 
@@ -66,6 +67,32 @@ def test_regions_rgb_is_colour_shade_or_map_grey_per_cell():
     expected = np.where((cells == FREE)[..., None], colours[labels], colours[labels] // 2)
     expected = np.where((labels == 0)[..., None], map_greys(cells)[..., None], expected)
     assert np.array_equal(regions_rgb(labels, cells), expected)
+
+
+@pytest.mark.parametrize("n_regions, mode", [(5, "P"), (84, "P"), (85, "RGB"), (300, "RGB")])
+def test_colour_images_decode_to_their_tables_colours_palette_or_rgb(n_regions, mode):
+    # Up to 84 regions the 3 (n + 1) colours of regions.png fit a palette, beyond it is RGB;
+    # either way the file decodes to the same pixels.
+    rng = np.random.default_rng(n_regions)
+    labels = rng.integers(0, n_regions + 1, size=(40, 60)).astype(np.int32)
+    labels[0, 0] = n_regions
+    cells = rng.choice(np.array([FREE, OCCUPIED, UNKNOWN], dtype=np.uint8), size=labels.shape)
+    decoded_mode, pixels = _decoded(table_png_bytes(table_index(labels, cells), regions_table(n_regions)))
+    assert decoded_mode == mode
+    with Image.open(io.BytesIO(table_png_bytes(table_index(labels, cells), regions_table(n_regions)))) as image:
+        assert np.array_equal(np.asarray(image.convert("RGB")), regions_rgb(labels, cells))
+
+
+def test_overlay_marks_each_centre_with_a_white_disc_in_a_dark_ring():
+    labels = np.zeros((60, 60), dtype=np.int32)
+    labels[10:50, 10:50] = 1
+    cells = np.full(labels.shape, FREE, dtype=np.uint8)
+    index = overlay_index(labels, cells, [(30.0, 30.0)], marker_radius=5)
+    rgb = overlay_rgb(labels, cells, [(30.0, 30.0)], marker_radius=5)
+    assert np.array_equal(rgb, overlay_table(1)[index])
+    assert tuple(rgb[30, 30]) == (255, 255, 255) and tuple(rgb[30, 35]) == (20, 20, 20)
+    assert tuple(rgb[30, 45]) == tuple(overlay_table(1)[3 * 1 + FREE])  # the region, blended
+    assert tuple(rgb[5, 5]) == (255, 255, 255) and index[5, 5] == 0     # free, no region
 
 
 def test_reading_a_png_map_imports_only_the_plugins_of_the_loaders_formats(tmp_path):

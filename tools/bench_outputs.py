@@ -72,11 +72,11 @@ def file_times(segmentation):
         return wrapper
 
     saved = {name: getattr(writers, name) for name in
-             ("labels_png", "png_bytes", "regions_rgb", "overlay_rgb", "Planner",
+             ("labels_png", "table_png_bytes", "table_index", "overlay_index", "Planner",
               "graphml_bytes", "topological_graph", "geojson_bytes", "paths_json_bytes",
               "routing_npz_bytes", "segmentation_record")}
-    groups = {"labels_png": "images", "png_bytes": "images", "regions_rgb": "images",
-              "overlay_rgb": "images", "Planner": "planner", "graphml_bytes": "graph",
+    groups = {"labels_png": "images", "table_png_bytes": "images", "table_index": "images",
+              "overlay_index": "images", "Planner": "planner", "graphml_bytes": "graph",
               "topological_graph": "graph", "geojson_bytes": "geojson",
               "paths_json_bytes": "paths.json", "routing_npz_bytes": "routing.npz",
               "segmentation_record": "segmentation.json"}
@@ -125,26 +125,40 @@ def handwritten_png(array):
 
 
 def images_of(segmentation):
+    """The three images as the writers encode them (a label image and two (index, colour table)
+    pairs) and as the pixel arrays they decode to."""
     grid = segmentation.grid
     labels = segmentation.labels_in_image_frame()
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
     centres = [(r.row + grid.offset[0], r.col + grid.offset[1]) for r in segmentation.regions]
-    return [np.ascontiguousarray(labels, dtype=np.uint16), writers.regions_rgb(labels, cells),
-            writers.overlay_rgb(labels, cells, centres)]
+    n = int(labels.max()) if labels.size else 0
+    tables = [(writers.table_index(labels, cells), writers.regions_table(n)),
+              (writers.overlay_index(labels, cells, centres), writers.overlay_table(n))]
+    arrays = [np.ascontiguousarray(labels, dtype=np.uint16)] + [np.take(table, index, axis=0)
+                                                                for index, table in tables]
+    return labels, tables, arrays
 
 
 def png_comparison(segmentations, repeats):
-    """Per map seconds of the three images' encoding, Pillow and hand-written, and their sizes."""
+    """Per map seconds of the three images' encoding, Pillow and hand-written, and their sizes.
+
+    Pillow encodes them as the writers do (the colour images as palette PNGs
+    where their colours fit); the hand-written encoder the pixels they decode to.
+    """
     from PIL import Image
 
     rows = []
     for name, segmentation in segmentations:
-        arrays = images_of(segmentation)
-        pillow, encoded = best_of(repeats, lambda: [writers.png_bytes(a) for a in arrays])
+        labels, tables, arrays = images_of(segmentation)
+        pillow, encoded = best_of(repeats, lambda: [writers.labels_png(labels)] + [
+            writers.table_png_bytes(index, table) for index, table in tables])
         hand, mine = best_of(repeats, lambda: [handwritten_png(a) for a in arrays])
-        for array, data in zip(arrays, mine):
-            with Image.open(io.BytesIO(data)) as image:
-                assert np.array_equal(np.asarray(image), array)
+        for array, data, ours in zip(arrays, mine, encoded):
+            for png in (data, ours):
+                with Image.open(io.BytesIO(png)) as image:
+                    pixels = np.asarray(image if image.mode.startswith("I") else image.convert(
+                        "RGB" if array.ndim == 3 else image.mode))
+                    assert np.array_equal(pixels, array)
         rows.append((name, pillow, hand, sum(map(len, encoded)), sum(map(len, mine))))
     return rows
 
