@@ -21,6 +21,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
@@ -41,10 +43,26 @@ def policy_of(name):
     name = name.split("|")[-1]
     if name == "baseline":
         return lambda row: bool(row["baseline"])
+    if name.startswith(("lr@", "lrwall@")):
+        return logistic_policy(name)
     kind, w, cap = name.split(":")
     feature = {"open": "sep_open", "ext": "sep_ext", "wall": "wall"}[kind]
     w, cap = float(w), float(cap)
     return lambda row: bool(row["baseline"]) and not (row[feature] >= w and row["score"] < cap)
+
+
+def logistic_policy(name):
+    """``lr@MAP`` / ``lrwall@MAP``: fuse where tools/border_model.py's logistic model, without or
+    with the wall features, fitted on out/border_features/features.csv without MAP's rows (``all``:
+    with every map's), says the two parts lie in one room."""
+    import border_model as bm
+
+    kind, held_out, *cut = name.split("@")
+    cut = float(cut[0]) if cut else 0.5
+    rows = [r for r in bm.load(bm.TABLE) if r["map"] not in held_out.split("+")]
+    wall = kind == "lrwall"
+    model = bm.fit_logistic(bm.design(rows, wall), np.array([1.0 - r["truth"] for r in rows]))
+    return lambda row: bool(model(bm.design([row], wall))[0] >= cut)
 
 
 def snap_of(name):
@@ -81,6 +99,42 @@ def objective(results, name, stems):
     return statistics.fmean(values)
 
 
+def nested_cut(model, cuts, stems, jobs):
+    """Leave one map out with the model's cut chosen inside each fold.
+
+    For each held-out map, each cut is scored on each of the other maps with the model fitted
+    without both maps, the cut with the best objective over them is taken, and the held-out map
+    is segmented with that cut and the model fitted on all the other maps.
+    """
+    inner = [(f"{model}@{held}+{other}@{cut}", kind, other) for held in stems for other in stems
+             if other != held for cut in cuts for kind in KINDS]
+    with ProcessPoolExecutor(jobs) as pool:
+        inner_scores = {(name, kind, stem): s for name, kind, stem, s in pool.map(score_one, inner)}
+
+    def inner_objective(held, cut):
+        values = [(r["bormann_recall"] + r["bormann_precision"] + r["maoris_mcc"]) / 3
+                  for other in stems if other != held for kind in KINDS
+                  for r in [inner_scores[f"{model}@{held}+{other}@{cut}", kind, other]]]
+        return statistics.fmean(values)
+
+    chosen = {held: max(cuts, key=lambda cut: (inner_objective(held, cut), -abs(cut - 0.5)))
+              for held in stems}
+    outer = [(f"{model}@{held}@{chosen[held]}", kind, held) for held in stems for kind in KINDS]
+    with ProcessPoolExecutor(jobs) as pool:
+        scored = {(kind, stem): s for _, kind, stem, s in pool.map(score_one, outer)}
+    cells = [summary([scored[kind, stem] for stem in stems]) for kind in KINDS]
+    print(f"| {model}, cut chosen in each fold (nested leave one map out) | {cells[0]} | {cells[1]} |")
+    print("cut chosen per held-out map:", ", ".join(f"{stem}: {chosen[stem]}" for stem in stems))
+    with open(OUT / "nested.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["held_out", "cut", "kind", "R", "P", "MCC"])
+        for stem in stems:
+            for kind in KINDS:
+                s = scored[kind, stem]
+                writer.writerow([stem, chosen[stem], kind, f"{s['bormann_recall']:.5f}",
+                                 f"{s['bormann_precision']:.5f}", f"{s['maoris_mcc']:.5f}"])
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="+",
@@ -88,6 +142,15 @@ def main(argv=None):
                                  "open:0.8:9", "ext:0.8:0.87", "ext:0.9:0.87", "ext:0.8:0.95",
                                  "ext:0.9:0.95"])
     parser.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--logistic", nargs="*", metavar="MODEL",
+                        help="also these logistic models of tools/border_model.py, end to end and "
+                             "leave one map out (run tools/border_features.py first): lr or lrwall "
+                             "(without or with the wall features), optionally @CUT, the probability "
+                             "from which they fuse (0.5); as policies, lr@all and lrwall@all[@CUT] "
+                             "are the models fitted on every map")
+    parser.add_argument("--nested-cut", metavar="MODEL",
+                        help="lr or lrwall with its cut chosen inside each fold among --cuts")
+    parser.add_argument("--cuts", nargs="+", type=float, default=[0.5, 0.6, 0.7, 0.8])
     args = parser.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     stems = sorted(p.stem for p in (BENCHMARK / "ground_truth").glob("*.png"))
@@ -108,6 +171,17 @@ def main(argv=None):
     for name in args.policies:
         cells = [summary([results[name, kind, stem] for stem in stems]) for kind in KINDS]
         print(f"| {name} (in sample) | {cells[0]} | {cells[1]} |")
+    if args.logistic:
+        # End to end, leave one map out: each map segmented with the model fitted on the others.
+        for kind_of_model in args.logistic:
+            folds = [(kind_of_model.replace("@", f"@{stem}@") if "@" in kind_of_model
+                      else f"{kind_of_model}@{stem}", kind, stem) for kind in KINDS for stem in stems]
+            with ProcessPoolExecutor(args.jobs) as pool:
+                scored = {(kind, stem): scores for _, kind, stem, scores in pool.map(score_one, folds)}
+            cells = [summary([scored[kind, stem] for stem in stems]) for kind in KINDS]
+            print(f"| {kind_of_model}, fitted on the other maps (leave one map out) | {cells[0]} | {cells[1]} |")
+    if args.nested_cut:
+        nested_cut(args.nested_cut, args.cuts, stems, args.jobs)
     chosen = {}
     for stem in stems:
         train = [s for s in stems if s != stem]
