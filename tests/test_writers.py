@@ -15,8 +15,8 @@ from segmap.api import segment
 from segmap.graph import graphml_bytes, region_graph_parts, region_graphml_bytes, topological_graph
 from segmap.grid import FREE, OCCUPIED, UNKNOWN
 from segmap.io import load_map
-from segmap.writers import (map_greys, overlay_index, overlay_rgb, overlay_table, png_bytes, region_colours,
-                            regions_rgb, regions_table, table_index, table_png_bytes)
+from segmap.writers import (map_greys, overlay_index, overlay_rgb, overlay_table, png_bytes,
+                            region_colours, regions_rgb, regions_table, table_index, table_png_bytes)
 
 
 
@@ -77,9 +77,9 @@ def test_colour_images_decode_to_their_tables_colours_palette_or_rgb(n_regions, 
     labels = rng.integers(0, n_regions + 1, size=(40, 60)).astype(np.int32)
     labels[0, 0] = n_regions
     cells = rng.choice(np.array([FREE, OCCUPIED, UNKNOWN], dtype=np.uint8), size=labels.shape)
-    decoded_mode, pixels = _decoded(table_png_bytes(table_index(labels, cells), regions_table(n_regions)))
-    assert decoded_mode == mode
-    with Image.open(io.BytesIO(table_png_bytes(table_index(labels, cells), regions_table(n_regions)))) as image:
+    data = table_png_bytes(table_index(labels, cells), regions_table(n_regions))
+    with Image.open(io.BytesIO(data)) as image:
+        assert image.format == "PNG" and image.mode == mode
         assert np.array_equal(np.asarray(image.convert("RGB")), regions_rgb(labels, cells))
 
 
