@@ -293,12 +293,13 @@ def main(argv=None):
               f"while the next map is segmented, so the per-map times overlap")
 
     rows = stage_split(maps, args.repeats)
-    name, load, seg, write = min(rows, key=lambda row: row[2])
-    one_map = startup_cost(next(p for p in maps if p.stem == name), args.repeats)
+    smallest, load, seg, write = min(rows, key=lambda row: row[2])
+    one_map = startup_cost(next(p for p in maps if p.stem == smallest), args.repeats)
+    warm = load + seg + write
     print(f"  process start, imports and the first use of every kernel (the numba cache): "
-          f"{one_map - (load + seg + write):.2f} s per command, {(one_map - (load + seg + write)) / count:.3f} "
-          f"s of each of the {count} maps  [a one-map command on {name}: {one_map:.2f} s; the same work "
-          f"warm in one process: {load + seg + write:.2f} s]")
+          f"{one_map - warm:.2f} s per command, {(one_map - warm) / count:.3f} s of each of the "
+          f"{count} maps  [a one-map command on {smallest}: {one_map:.2f} s; the same work warm in "
+          f"one process: {warm:.2f} s]")
     print(f"\nPer map in this process, best of {args.repeats}: load_map, segment(), writing all outputs")
     print(f"{'map':<18} {'load s':>8} {'segment s':>10} {'write s':>8} {'write/segment':>14}")
     for name, load, seg, write in rows:

@@ -93,10 +93,25 @@ def summary(rows):
     return f"{recall:.1f} / {precision:.1f} | {statistics.fmean(mcc):.3f} / {statistics.median(mcc):.3f}"
 
 
+def map_objective(scores):
+    """One map's (R + P + MCC) / 3, on the 0..1 scale."""
+    return (scores["bormann_recall"] + scores["bormann_precision"] + scores["maoris_mcc"]) / 3
+
+
 def objective(results, name, stems):
-    values = [(r["bormann_recall"] + r["bormann_precision"] + r["maoris_mcc"]) / 3
-              for kind in KINDS for stem in stems for r in [results[name, kind, stem]]]
-    return statistics.fmean(values)
+    return statistics.fmean(map_objective(results[name, kind, stem])
+                            for kind in KINDS for stem in stems)
+
+
+def score_held_out(name_of, stems, jobs):
+    """Each map, plain and furnished, segmented with the policy ``name_of(stem)``: {(kind, stem): scores}."""
+    jobs_ = [(name_of(stem), kind, stem) for stem in stems for kind in KINDS]
+    with ProcessPoolExecutor(jobs) as pool:
+        return {(kind, stem): scores for _, kind, stem, scores in pool.map(score_one, jobs_)}
+
+
+def summary_cells(scored, stems):
+    return [summary([scored[kind, stem] for stem in stems]) for kind in KINDS]
 
 
 def nested_cut(model, cuts, stems, jobs):
@@ -112,17 +127,13 @@ def nested_cut(model, cuts, stems, jobs):
         inner_scores = {(name, kind, stem): s for name, kind, stem, s in pool.map(score_one, inner)}
 
     def inner_objective(held, cut):
-        values = [(r["bormann_recall"] + r["bormann_precision"] + r["maoris_mcc"]) / 3
-                  for other in stems if other != held for kind in KINDS
-                  for r in [inner_scores[f"{model}@{held}+{other}@{cut}", kind, other]]]
-        return statistics.fmean(values)
+        return statistics.fmean(map_objective(inner_scores[f"{model}@{held}+{other}@{cut}", kind, other])
+                                for other in stems if other != held for kind in KINDS)
 
     chosen = {held: max(cuts, key=lambda cut: (inner_objective(held, cut), -abs(cut - 0.5)))
               for held in stems}
-    outer = [(f"{model}@{held}@{chosen[held]}", kind, held) for held in stems for kind in KINDS]
-    with ProcessPoolExecutor(jobs) as pool:
-        scored = {(kind, stem): s for _, kind, stem, s in pool.map(score_one, outer)}
-    cells = [summary([scored[kind, stem] for stem in stems]) for kind in KINDS]
+    scored = score_held_out(lambda held: f"{model}@{held}@{chosen[held]}", stems, jobs)
+    cells = summary_cells(scored, stems)
     print(f"| {model}, cut chosen in each fold (nested leave one map out) | {cells[0]} | {cells[1]} |")
     print("cut chosen per held-out map:", ", ".join(f"{stem}: {chosen[stem]}" for stem in stems))
     with open(OUT / "nested.csv", "w", newline="") as handle:
@@ -174,11 +185,10 @@ def main(argv=None):
     if args.logistic:
         # End to end, leave one map out: each map segmented with the model fitted on the others.
         for kind_of_model in args.logistic:
-            folds = [(kind_of_model.replace("@", f"@{stem}@") if "@" in kind_of_model
-                      else f"{kind_of_model}@{stem}", kind, stem) for kind in KINDS for stem in stems]
-            with ProcessPoolExecutor(args.jobs) as pool:
-                scored = {(kind, stem): scores for _, kind, stem, scores in pool.map(score_one, folds)}
-            cells = [summary([scored[kind, stem] for stem in stems]) for kind in KINDS]
+            kind_name, _, cut = kind_of_model.partition("@")
+            scored = score_held_out(lambda stem: f"{kind_name}@{stem}" + (f"@{cut}" if cut else ""),
+                                    stems, args.jobs)
+            cells = summary_cells(scored, stems)
             print(f"| {kind_of_model}, fitted on the other maps (leave one map out) | {cells[0]} | {cells[1]} |")
     if args.nested_cut:
         nested_cut(args.nested_cut, args.cuts, stems, args.jobs)
