@@ -315,13 +315,13 @@ def render_outputs(segmentation, include_timings=True):
     with ThreadPoolExecutor(max_workers=1) as pool:
         images = pool.submit(_images, segmentation)
         routing = pool.submit(routing_npz_bytes, segmentation)
+        geojson = pool.submit(geojson_bytes, segmentation)
         # The graph, the edge paths and what `segmap path --segmentation`
         # reloads all come from one planner, built once here.
         planner = Planner.from_segmentation(segmentation)
         graphml = graphml_bytes(topological_graph(segmentation, planner))
-        geojson = geojson_bytes(segmentation)
         paths = paths_json_bytes(segmentation, planner)
-        files = {**images.result(), "graph.graphml": graphml, "regions.geojson": geojson,
+        files = {**images.result(), "graph.graphml": graphml, "regions.geojson": geojson.result(),
                  "paths.json": paths, "routing.npz": routing.result()}
     # Written last, so its presence means the folder is complete.
     record = segmentation_record(segmentation, include_timings)
