@@ -52,10 +52,13 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
                 level = int(distance[r, c] * levels_per_cell)
                 if level > top:
                     top = level
+    # One bucket per level, each a list linked through ``link``. A cell is
+    # labelled exactly when it is queued (the frontier's cells already are),
+    # so its label says whether it was reached; 32-bit links halve the
+    # traffic of the one array as large as the map.
     head = np.full(top + 1, -1, dtype=np.int64)
     tail = np.full(top + 1, -1, dtype=np.int64)
-    link = np.full(n, -1, dtype=np.int64)
-    queued = np.zeros(n, dtype=np.bool_)
+    link = np.full(n, -1, dtype=np.int32)
     for r in range(height):
         for c in range(width):
             if labels[r, c] >= 0 and _on_frontier(labels, passable, r, c):
@@ -66,7 +69,6 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
                 else:
                     link[tail[level]] = i
                 tail[level] = i
-                queued[i] = True
     filled = 0
     current = top
     while current >= 0:
@@ -86,10 +88,9 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
             if rr < 0 or rr >= height or cc < 0 or cc >= width:
                 continue
             j = rr * width + cc
-            if queued[j] or not passable[rr, cc] or labels[rr, cc] >= 0:
+            if labels[rr, cc] >= 0 or not passable[rr, cc]:
                 continue
             labels[rr, cc] = value
-            queued[j] = True
             filled += 1
             level = min(int(distance[rr, cc] * levels_per_cell), current)
             if tail[level] < 0:
