@@ -25,10 +25,19 @@ def test_gaussian_smooth_is_scipys_gaussian_filter_to_the_last_bit(seed):
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_components_are_scipys_eight_connected_labels(seed):
-    mask = np.random.default_rng(seed).random((70, 95)) < 0.45
+@pytest.mark.parametrize("density", [0.05, 0.45, 0.6, 0.97])
+@pytest.mark.parametrize("shape", [(70, 95), (1, 40), (40, 1), (3, 3)])
+def test_components_are_scipys_eight_connected_labels(seed, density, shape):
+    # Densities around the percolation threshold join runs through long chains of rows.
+    mask = np.random.default_rng(seed).random(shape) < density
     expected, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     assert np.array_equal(components(mask), expected)
+
+
+def test_components_of_no_cells():
+    for shape in [(0, 0), (0, 7), (7, 0), (4, 5)]:
+        labels = components(np.zeros(shape, dtype=bool))
+        assert labels.shape == shape and not labels.any()
 
 
 def test_segmentation_does_not_import_scipy_ndimage_or_spatial():

@@ -759,57 +759,76 @@ def large_pieces(mask, min_cells):
     return keep.reshape(height, width)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def components(mask):
     """The 8-connected components of the True cells: 1, 2, ... in raster
     order of their first cell, 0 on the other cells.
 
-    A union-find over each cell's earlier neighbours, then one relabelling
-    pass; the same labels as ``scipy.ndimage.label`` with a full 3 x 3
-    structure.
+    The same labels as ``scipy.ndimage.label`` with a full 3 x 3 structure.
+    A union-find over the rows' runs of True cells rather than over cells:
+    a run joins the runs of the row above that it touches (8-neighbours
+    reach one column past either end), so the work between the two passes
+    over the image is in runs, which on a map are far fewer than cells, and
+    the passes over the image run over both cores.
     """
     height, width = mask.shape
-    n = height * width
-    parent = np.arange(n, dtype=np.int32)
-    for r in range(height):
+    per_row = np.zeros(height + 1, dtype=np.int64)
+    for r in prange(height):
+        count = 0
+        previous = False
         for c in range(width):
-            if not mask[r, c]:
-                continue
-            i = r * width + c
-            # Neighbours already seen that touch each other are joined already:
-            # the cell above joins the ones beside it, the one to the left the
-            # one above it.
-            if r > 0 and mask[r - 1, c]:
-                _union32(parent, i, i - width)
-                continue
-            if c > 0 and mask[r, c - 1]:
-                _union32(parent, i, i - 1)
-            elif r > 0 and c > 0 and mask[r - 1, c - 1]:
-                _union32(parent, i, i - width - 1)
-            if r > 0 and c + 1 < width and mask[r - 1, c + 1]:
-                _union32(parent, i, i - width + 1)
-    labels = np.zeros((height, width), dtype=np.int32)
-    count = 0
-    for r in range(height):
-        for c in range(width):
-            if not mask[r, c]:
-                continue
-            i = r * width + c
-            root = _find32(parent, i)
-            if root == i:
+            if mask[r, c] and not previous:
                 count += 1
-                labels[r, c] = count
-            else:
-                labels[r, c] = labels[root // width, root % width]
+            previous = mask[r, c]
+        per_row[r + 1] = count
+    row_first = np.cumsum(per_row)
+    n_runs = row_first[height]
+    start = np.empty(n_runs, dtype=np.int32)
+    stop = np.empty(n_runs, dtype=np.int32)  # end-exclusive
+    for r in prange(height):
+        k = row_first[r]
+        previous = False
+        for c in range(width):
+            if mask[r, c]:
+                if not previous:
+                    start[k] = c
+            elif previous:
+                stop[k] = c
+                k += 1
+            previous = mask[r, c]
+        if previous:
+            stop[k] = width
+    # Each set's root is its first run, so roots come in raster order of their first cell.
+    parent = np.arange(n_runs, dtype=np.int32)
+    for r in range(1, height):
+        above = row_first[r - 1]
+        above_end = row_first[r]
+        for k in range(row_first[r], row_first[r + 1]):
+            while above < above_end and stop[above] < start[k]:
+                above += 1
+            other = above
+            while other < above_end and start[other] <= stop[k]:
+                a = _find32(parent, k)
+                b = _find32(parent, other)
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+                other += 1
+    label_of = np.empty(n_runs, dtype=np.int32)
+    count = 0
+    for k in range(n_runs):
+        root = _find32(parent, k)
+        if root == k:
+            count += 1
+            label_of[k] = count
+        else:
+            label_of[k] = label_of[root]
+    labels = np.zeros((height, width), dtype=np.int32)
+    for r in prange(height):
+        for k in range(row_first[r], row_first[r + 1]):
+            value = label_of[k]
+            for c in range(start[k], stop[k]):
+                labels[r, c] = value
     return labels
-
-
-@njit(cache=True, nogil=True)
-def _union32(parent, a, b):
-    a = _find32(parent, a)
-    b = _find32(parent, b)
-    if a != b:
-        parent[max(a, b)] = min(a, b)
 
 
 @njit(cache=True, nogil=True)
