@@ -759,7 +759,7 @@ def large_pieces(mask, min_cells):
     return keep.reshape(height, width)
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True)
 def components(mask):
     """The 8-connected components of the True cells: 1, 2, ... in raster
     order of their first cell, 0 on the other cells.
@@ -768,12 +768,13 @@ def components(mask):
     A union-find over the rows' runs of True cells rather than over cells:
     a run joins the runs of the row above that it touches (8-neighbours
     reach one column past either end), so the work between the two passes
-    over the image is in runs, which on a map are far fewer than cells, and
-    the passes over the image run over both cores.
+    over the image is in runs, which on a map are far fewer than cells.
+    Not parallel: the planner calls it on the outputs' thread while the next
+    map's kernels run (:func:`segmap.pipeline.segment_maps`).
     """
     height, width = mask.shape
     per_row = np.zeros(height + 1, dtype=np.int64)
-    for r in prange(height):
+    for r in range(height):
         count = 0
         previous = False
         for c in range(width):
@@ -785,7 +786,7 @@ def components(mask):
     n_runs = row_first[height]
     start = np.empty(n_runs, dtype=np.int32)
     stop = np.empty(n_runs, dtype=np.int32)  # end-exclusive
-    for r in prange(height):
+    for r in range(height):
         k = row_first[r]
         previous = False
         for c in range(width):
@@ -823,7 +824,7 @@ def components(mask):
         else:
             label_of[k] = label_of[root]
     labels = np.zeros((height, width), dtype=np.int32)
-    for r in prange(height):
+    for r in range(height):
         for k in range(row_first[r], row_first[r + 1]):
             value = label_of[k]
             for c in range(start[k], stop[k]):
