@@ -30,11 +30,11 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from urllib.parse import quote, urlsplit
 
-import yaml
 from PIL import Image
 
 from . import __version__
 from .errors import SegmapError
+from .io import YAML_SUFFIXES, map_files, referenced_image
 from .pipeline import segment_map
 from .writers import write_bytes, write_json, write_text
 
@@ -47,7 +47,6 @@ INDEX_HTML = "index.html"
 #: Names at the top of OUT that a mirrored map folder must not take.
 RESERVED_NAMES = frozenset({SUMMARY_JSON, SUMMARY_CSV, INDEX_HTML})
 
-YAML_SUFFIXES = (".yaml", ".yml")
 IMAGE_SUFFIXES = (".png", ".pgm")
 THUMBNAIL_SIZE = 256
 SUMMARY_FIELDS = ("input", "output", "status", "regions", "seconds", "error")
@@ -120,23 +119,6 @@ def _walk_folder(folder, suffixes, excluded):
             if not _is_hidden(name) and name.lower().endswith(suffixes):
                 found.append(Path(root) / name)
     return found
-
-
-def referenced_image(yaml_path):
-    """The image a map yaml names, resolved as the loader resolves it, or ``None``.
-
-    Lenient on purpose: a yaml that is broken in other ways still claims its
-    image, so that the image is not segmented a second time as a bare map.
-    """
-    try:
-        document = yaml.safe_load(Path(yaml_path).read_bytes())
-    except (OSError, yaml.YAMLError, ValueError):
-        return None
-    image = document.get("image") if isinstance(document, dict) else None
-    if not isinstance(image, str) or not image:
-        return None
-    image = Path(image)
-    return image if image.is_absolute() else Path(yaml_path).parent / image
 
 
 def discover_maps(inputs, images=False, exclude=()):
@@ -232,13 +214,9 @@ def plan_jobs(inputs, out, images=False):
     outputs = _disambiguate(outputs, relative)
     jobs = []
     for (shown, _), (source, _), output in zip(found, absolute, outputs):
-        dependencies = [source]
-        if source.suffix.lower() in YAML_SUFFIXES:
-            image = referenced_image(source)
-            if image is not None and image.is_file():
-                dependencies.append(Path(os.path.abspath(image)))
+        dependencies = tuple(Path(os.path.abspath(path)) for path in map_files(source))
         jobs.append(MapJob(input=shown, source=source, output=str(output),
-                           dependencies=tuple(dependencies)))
+                           dependencies=dependencies))
     return sorted(jobs, key=lambda job: job.output)
 
 

@@ -382,6 +382,35 @@ def read_map_yaml(path):
                    occupied_thresh=occupied, free_thresh=free, mode=mode)
 
 
+def referenced_image(yaml_path):
+    """The image a map yaml names, resolved as the loader resolves it, or ``None``.
+
+    Lenient on purpose: a yaml that is broken in other ways still claims its
+    image, so that the image is not segmented a second time as a bare map.
+    """
+    try:
+        document = yaml.safe_load(Path(yaml_path).read_bytes())
+    except (OSError, yaml.YAMLError, ValueError):
+        return None
+    image = document.get("image") if isinstance(document, dict) else None
+    if not isinstance(image, str) or not image:
+        return None
+    image = Path(image)
+    return image if image.is_absolute() else Path(yaml_path).parent / image
+
+
+def map_files(path):
+    """The files a map is read from: a map.yaml and the image it names (where it exists), or a
+    bare image. Lenient like :func:`referenced_image`: for ordering work and for stamps, not for
+    checking a map."""
+    path = Path(path)
+    if path.suffix.lower() in YAML_SUFFIXES:
+        image = referenced_image(path)
+        if image is not None and image.is_file():
+            return [path, image]
+    return [path]
+
+
 def _parse_yaml(data, path):
     try:
         document = yaml.load(data, Loader=_ScalarsAsStringsLoader)
