@@ -1,14 +1,28 @@
 """One map from file to output folder: load, segment, write. The unit of work that
 ``segmap segment`` runs per map and ``segmap batch`` runs per worker."""
 
+import threading
 import time
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
+
+import numba
+import numpy as np
 
 from .api import segment
 from .errors import SegmapError
-from .io import load_map
+from .io import load_map, map_files
+from .kernels.labels import distance_to_false
 from .writers import write_segmentation
+
+#: Maps of at most this many cells are segmented side by side, one core each, when a run has
+#: several: on a map this small the interpreter's share of a run (between the kernels, and most
+#: of the outputs) keeps one core at a time busy, so two maps at once finish sooner than two maps
+#: one after the other on both cores. A larger map gets every core to itself, which also keeps
+#: the memory of a run to one large map's.
+SHARED_CORE_CELLS = 8_000_000
 
 
 def map_stem(map_path):
@@ -16,7 +30,7 @@ def map_stem(map_path):
     return Path(map_path).stem
 
 
-def segment_map(map_path, folder, params, load_options=None, include_timings=True):
+def segment_map(map_path, folder, params, load_options=None, include_timings=True, cores=None):
     """Load ``map_path``, segment it with ``params`` and write its outputs into ``folder``.
 
     Parameters
@@ -31,6 +45,9 @@ def segment_map(map_path, folder, params, load_options=None, include_timings=Tru
     include_timings : bool
         Put the per-stage times into ``segmentation.json`` (they are the only
         part of the outputs that differs between runs).
+    cores : CoreBudget, optional
+        Shared by maps segmented side by side: the segmentation waits for
+        the cores its map's size calls for and runs on them.
 
     Returns
     -------
@@ -44,18 +61,23 @@ def segment_map(map_path, folder, params, load_options=None, include_timings=Tru
     """
     start = time.perf_counter()
     grid = load_map(map_path, **(load_options or {}))
-    segmentation = segment(grid, params)
+    with nullcontext() if cores is None else cores.for_map(grid):
+        segmentation = segment(grid, params)
     write_segmentation(segmentation, folder, include_timings=include_timings)
     return {"input": str(map_path), "output": str(folder), "regions": segmentation.n_regions,
             "seconds": time.perf_counter() - start}
 
 
 def segment_maps(jobs, params, load_options=None, include_timings=True):
-    """Segment maps one after another, writing each one's outputs while the next is segmented.
+    """Segment maps and write their outputs, using every core numba may use.
 
-    The writing (images, planner, graph and path files) runs on a second
-    thread: the kernels of both release the interpreter, so on two cores a
-    run over many maps takes about the segmentation's time alone.
+    With several maps and several cores, maps of at most
+    :data:`SHARED_CORE_CELLS` cells are segmented side by side, each on one
+    core, and a larger map waits for every core; maps start in the order of
+    ``jobs``. Otherwise (one map or one core, or a numba threading layer that
+    cannot run kernels from two threads at once) the maps are segmented one
+    after another, each one's outputs written on a second thread while the
+    next is segmented. The outputs of a map are the same either way.
 
     Parameters
     ----------
@@ -70,6 +92,12 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
         In the order of ``jobs``: :func:`segment_map`'s summary, or the error
         that stopped that map (nothing of it is written then).
     """
+    jobs = list(jobs)
+    cores = numba.get_num_threads()
+    if len(jobs) > 1 and cores > 1 and _kernels_run_side_by_side():
+        yield from _side_by_side(jobs, params, load_options, include_timings, cores)
+        return
+
     def finished(job):
         map_path, folder, start, future, regions = job
         try:
@@ -100,3 +128,81 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
             del segmentation
         if pending is not None:
             yield finished(pending)
+
+
+def _kernels_run_side_by_side():
+    # Numba picks its threading layer at the first parallel kernel; its
+    # fallback layer (workqueue) ends the process when two threads launch
+    # parallel kernels at once, OpenMP and TBB do not.
+    distance_to_false(np.ones((1, 1), dtype=bool))
+    return numba.threading_layer() in ("omp", "tbb")
+
+
+def _side_by_side(jobs, params, load_options, include_timings, cores):
+    budget = CoreBudget(cores)
+
+    def run(map_path, folder):
+        try:
+            return segment_map(map_path, folder, params, load_options, include_timings, budget)
+        except SegmapError as error:
+            return error
+
+    pool = ThreadPoolExecutor(max_workers=cores)
+    try:
+        # The largest files start first, so that no long map starts last while the other cores
+        # idle; the results still come in the order of the jobs.
+        futures = {}
+        for index in sorted(range(len(jobs)), key=lambda index: -_file_size(jobs[index][0])):
+            futures[index] = pool.submit(run, *jobs[index])
+        for index, (map_path, folder) in enumerate(jobs):
+            yield map_path, folder, futures[index].result()
+    finally:
+        # A consumer that stops early (an interrupt, an internal error) starts no further map.
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _file_size(path):
+    # A map's size before it is read, as the bytes of its files.
+    total = 0
+    for name in map_files(path):
+        try:
+            total += Path(name).stat().st_size
+        except OSError:
+            pass
+    return total
+
+
+class CoreBudget:
+    """The cores of maps segmented side by side, handed out first come, first served (so a
+    large map waiting for all of them is not passed over by the small maps after it).
+
+    Parameters
+    ----------
+    cores : int
+    """
+
+    def __init__(self, cores):
+        self.cores = cores
+        self._free = cores
+        self._waiting = deque()
+        self._changed = threading.Condition()
+
+    @contextmanager
+    def for_map(self, grid):
+        """Hold one core for a map of at most :data:`SHARED_CORE_CELLS` cells, every core for a
+        larger one, and run this thread's parallel kernels on them meanwhile."""
+        count = 1 if grid.cells.size <= SHARED_CORE_CELLS else self.cores
+        ticket = object()
+        with self._changed:
+            self._waiting.append(ticket)
+            self._changed.wait_for(lambda: self._waiting[0] is ticket and self._free >= count)
+            self._waiting.popleft()
+            self._free -= count
+            self._changed.notify_all()
+        numba.set_num_threads(count)  # this thread's, not the process's
+        try:
+            yield
+        finally:
+            with self._changed:
+                self._free += count
+                self._changed.notify_all()

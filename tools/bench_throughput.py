@@ -289,8 +289,8 @@ def main(argv=None):
               f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     if split:
         print(f"  in that segmap run, segment() took {sum(split['segment']) / count:.3f} s per map "
-              f"(segmentation.json's timings); each map's outputs are written on a second thread "
-              f"while the next map is segmented, so the per-map times overlap")
+              f"(segmentation.json's timings, one core each: maps this small are segmented two "
+              f"at a time, see segmap.pipeline.segment_maps), so the per-map times overlap")
 
     rows = stage_split(maps, args.repeats)
     smallest, load, seg, write = min(rows, key=lambda row: row[2])
