@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .clearance import WorkingGrid, build_working_grid, outside_space
+from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import count_labels, distance_to_false, lookup
 from .furniture import label_furniture
@@ -25,7 +25,11 @@ class Segmentation:
     Attributes
     ----------
     grid : OccupancyGrid
-        The map that was segmented (cropped, if it was loaded cropped).
+        The map that was segmented: the given grid cut to its known cells
+        (:func:`segmap.clearance.known_part`) where unknown cells are
+        obstacles, so the arrays below have its shape; ``grid.window`` says
+        where it lies in the image, and :meth:`labels_in_image_frame` puts
+        the labels back.
     params : Params
     working : WorkingGrid
         Obstacles, clearance D~ and safe area on the working grid.
@@ -145,6 +149,7 @@ def segment(grid, params=None):
         timings[name] = timings.get(name, 0.0) + now - clock
         clock = now
 
+    grid = known_part(grid, params)
     working = build_working_grid(grid, params)
     lap("clearance")
     mean_shift = run_mean_shift(working, params)

@@ -197,6 +197,50 @@ def clearance(obstacle_fraction, sigma_cells):
     return np.clip(1.0 - smoothed, 0.0, 1.0)
 
 
+def known_part(grid, params):
+    """The part of ``grid`` that the segmentation works on: its known cells and what borders them.
+
+    Where unknown cells are obstacles, the unknown space around a map's
+    known cells (a mapper's canvas, often most of the image) is an obstacle
+    to every stage, as the space beyond the grid's edge is: so the grid is
+    cut to the bounding box of its known cells, one cell wider (the unknown
+    ring that keeps the space around the map connected, see
+    :func:`outside_space`) and out to whole working cells, so the working
+    grid's cells are the same blocks of map cells. Every stage then sees the
+    same cells, and costs what the building does rather than what the
+    canvas does. (The mean-shift's sums weigh cells by their column, so they
+    can round differently when the columns are counted from elsewhere; on
+    the shared maps the labels are the same either way.)
+
+    The ring is kept only where it is larger than the largest clutter: the
+    obstacles that touch the outer unknown space then lie in one component
+    larger than clutter, as they do in the whole grid. A grid that cannot
+    be cut, or needs no cut, is returned as it is.
+
+    Returns
+    -------
+    OccupancyGrid
+        ``grid`` or a crop of it (:meth:`segmap.grid.OccupancyGrid.crop_to`);
+        its ``window`` says where it lies in the image.
+    """
+    if params.unknown != "occupied":
+        return grid
+    bounds = grid.known_bounds()
+    if bounds is None:
+        return grid
+    factor = working_factor(grid.resolution, params.working_resolution)
+    height, width = grid.shape
+    r0, c0, r1, c1 = bounds
+    r0, c0 = max(0, (r0 - 1) // factor * factor), max(0, (c0 - 1) // factor * factor)
+    r1, c1 = min(height, -(-(r1 + 1) // factor) * factor), min(width, -(-(c1 + 1) // factor) * factor)
+    if (r1 - r0) * (c1 - c0) == height * width:
+        return grid
+    ring = (r1 - r0) * (c1 - c0) - (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    if ring <= params.clutter_area / grid.resolution ** 2:
+        return grid
+    return grid.crop_to(r0, c0, r1, c1)
+
+
 def build_working_grid(grid, params):
     """Obstacles, clearance and safe area on the working grid for ``params``."""
     factor = working_factor(grid.resolution, params.working_resolution)

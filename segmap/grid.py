@@ -155,8 +155,12 @@ class OccupancyGrid:
             return self
         height, width = self.shape
         r0, c0, r1, c1 = bounds
-        r0, c0 = max(0, r0 - margin_cells), max(0, c0 - margin_cells)
-        r1, c1 = min(height, r1 + margin_cells), min(width, c1 + margin_cells)
+        return self.crop_to(max(0, r0 - margin_cells), max(0, c0 - margin_cells),
+                            min(height, r1 + margin_cells), min(width, c1 + margin_cells))
+
+    def crop_to(self, r0, c0, r1, c1):
+        """The grid cut to rows ``r0:r1`` and columns ``c0:c1``, origin adjusted as by :meth:`crop`."""
+        height, width = self.shape
         # The new bottom-left corner is the outer corner of cell (r1 - 1, c0).
         local_x = c0 * self.resolution
         local_y = (height - r1) * self.resolution

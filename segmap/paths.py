@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from .borders import border_pairs
+from .clearance import known_part
 from .errors import SegmapError
 from .grid import FREE, OCCUPIED
 from .io import image_origin
@@ -219,12 +220,14 @@ class Planner:
         folder = Path(folder)
         record = _read_record(folder)
         arrays = _read_routing(folder / ROUTING_FILE)
-        if str(arrays["fingerprint"]) != grid_fingerprint(grid):
-            raise SegmapError("was made from another map, or the map was loaded with other "
-                              "options (resolution, thresholds, crop) than this one", folder)
         from .params import from_mapping
 
         params = from_mapping(record.get("params", {}), folder / "segmentation.json")
+        # The run worked on the part of the map that segment() cuts out.
+        grid = known_part(grid, params)
+        if str(arrays["fingerprint"]) != grid_fingerprint(grid):
+            raise SegmapError("was made from another map, or the map was loaded with other "
+                              "options (resolution, thresholds, crop) than this one", folder)
         passable = _passable(grid, params)
         return cls(grid, passable, distance_to_obstacles_m(passable, grid.resolution),
                    arrays["basin_labels"], arrays["region_of_basin"], arrays["representative"],
@@ -793,9 +796,14 @@ class Planner:
         x, y = (float(v) for v in point)
         row, col = self.grid.world_to_cell(x, y)
         row, col = int(row), int(col)
-        if not bool(self.grid.contains(row, col)):
-            raise SegmapError(f"{name} ({_xy(point)}) is outside the map")
-        if not self.passable[row, col]:
+        inside = bool(self.grid.contains(row, col))
+        if not inside:
+            # A crop keeps every known cell: beyond it but inside the image is unknown space.
+            row0, col0 = self.grid.offset
+            height, width = self.grid.full_shape
+            if not (0 <= row + row0 < height and 0 <= col + col0 < width):
+                raise SegmapError(f"{name} ({_xy(point)}) is outside the map")
+        if not inside or not self.passable[row, col]:
             raise SegmapError(f"{name} ({_xy(point)}) is in an obstacle or in unknown space")
         cell = row * self.grid.shape[1] + col
         if self.descent_basin[cell] < 0:

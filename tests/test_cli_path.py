@@ -136,3 +136,23 @@ def test_cropped_maps_reuse_their_folder_only_when_cropped_again(tmp_path):
     assert json.loads(result.stdout)["poses"][0] == [round(v, 6) for v in start]
     result = run(image, *args)
     assert result.exit_code == 2 and "another map" in result.stderr
+
+
+def test_a_map_on_a_wide_unknown_canvas_routes_from_its_outputs(tmp_path):
+    # The segmentation works on the map's known part; reusing its outputs cuts the map alike.
+    cells = np.pad(office().cells, 120, constant_values=2)
+    grey = np.choose(cells, [254, 0, 205]).astype(np.uint8)
+    Image.fromarray(grey).save(tmp_path / "canvas.pgm")
+    (tmp_path / "canvas.yaml").write_text("image: canvas.pgm\nresolution: 0.05\norigin: [-6.0, -6.0, 0]\n"
+                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    result = CliRunner().invoke(main, ["segment", str(tmp_path / "canvas.yaml"), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "out" / "canvas"
+    labels = np.array(Image.open(out / "labels.png"))
+    assert labels.shape == cells.shape and not labels[cells == 2].any()
+    fresh = run(tmp_path / "canvas.yaml", "--from", 2, 2, "--to", 20, 11)
+    reused = run(tmp_path / "canvas.yaml", "--from", 2, 2, "--to", 20, 11, "--segmentation", out)
+    assert fresh.exit_code == reused.exit_code == 0, reused.output
+    assert fresh.stdout == reused.stdout
+    unknown = run(tmp_path / "canvas.yaml", "--from", -5, -5, "--to", 20, 11, "--segmentation", out)
+    assert unknown.exit_code == 2 and "unknown space" in unknown.stderr

@@ -113,8 +113,8 @@ def test_unknown_counts_as_obstacle_unless_free():
     grid = OccupancyGrid(cells, grid.resolution)
     as_obstacle = segment(grid, FREE_ONLY)
     as_free = segment(grid, FREE_ONLY.replace(unknown="free"))
-    assert not np.any(as_obstacle.labels[cells == UNKNOWN])
-    assert np.any(as_free.labels[150:170, 60:200] > 0)
+    assert not np.any(as_obstacle.labels_in_image_frame()[cells == UNKNOWN])
+    assert np.any(as_free.labels_in_image_frame()[150:170, 60:200] > 0)
 
 
 def test_literal_weighting_runs_and_keeps_the_properties():
@@ -322,3 +322,25 @@ def test_the_fill_leaves_the_mean_shift_basins_alone_when_the_grids_coincide():
     # every working cell with a basin has a convergence path
     ms = result.mean_shift
     assert np.all(ms.steps[ms.basin_of_cell >= 0] >= 0)
+
+
+def test_the_unknown_canvas_around_a_map_is_cut_away_and_changes_nothing():
+    from segmap.clearance import known_part, working_factor
+
+    building = with_unknown_border(office(), 2)
+    factor = working_factor(building.resolution, Params().working_resolution)
+    pad = 30 * factor  # whole working cells, so both grids are cut to the same blocks
+    # The canvas's origin puts the building where it was in the world.
+    canvas = OccupancyGrid(np.pad(building.cells, pad, constant_values=UNKNOWN), building.resolution,
+                           (-pad * building.resolution, -pad * building.resolution, 0.0))
+    cut = known_part(canvas, Params())
+    # The known cells and a ring of unknown one cell wide, out to whole working cells: here
+    # the building with its own border of two unknown cells.
+    assert cut.shape == building.shape and cut.window[:2] == (pad, pad)
+    assert known_part(canvas, Params(unknown="free")) is canvas
+    small, large = segment(building, Params()), segment(canvas, Params())
+    assert large.grid.shape == cut.shape
+    assert np.array_equal(large.labels_in_image_frame()[pad:-pad, pad:-pad],
+                          small.labels_in_image_frame())
+    assert np.allclose([(r.x, r.y) for r in large.regions], [(r.x, r.y) for r in small.regions],
+                       atol=1e-9)

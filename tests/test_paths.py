@@ -12,7 +12,7 @@ from conftest import REPO, shared_path
 from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
-from segmap.io import load_map
+from segmap.io import image_origin, load_map
 from segmap.kernels.paths import (bottleneck_clearances, drop_collinear, segment_clearance,
                                   string_pull)
 from segmap.params import Params
@@ -135,7 +135,8 @@ def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):
     record = paths_record(segmentation, planner)
     grid = segmentation.grid
     assert record["frame_id"] == "map" and record["resolution"] == grid.resolution
-    assert record["origin"] == pytest.approx(list(grid.origin), abs=1e-9)
+    # The image's own origin, which the segmentation's crop of it does not move.
+    assert record["origin"] == pytest.approx(list(image_origin(grid)), abs=1e-9)
     regions = {r.id: r for r in segmentation.regions}
     assert record["edges"], "the map has no edge"
     for edge in record["edges"]:

@@ -38,6 +38,7 @@ PRESETS = [Params(), Params(unknown="free"), Params(labelling="free"), Params(la
 def check_everything(grid, params=None, max_pairs=MAX_PAIRS, seed=0):
     """Segment ``grid``, write every output and route between region centres."""
     segmentation = segment(grid, params or Params())
+    grid = segmentation.grid  # cut to its known cells: the frame of every array below
     files = render_outputs(segmentation, include_timings=False)
     passable = segmentation.passable
     planner = Planner.from_segmentation(segmentation)

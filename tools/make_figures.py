@@ -156,7 +156,7 @@ def run_study(grid, params):
     labels, regions = {}, {}
     for bandwidth in BANDWIDTHS:
         result = segment(grid, params.replace(bandwidth=bandwidth * cell))
-        labels[bandwidth] = result.labels
+        labels[bandwidth] = result.labels_in_image_frame()
         regions[bandwidth] = result.n_regions
     return Study(grid=grid, cell=cell, clearances=clearances, safe=safe,
                  safe_fraction=safe_fraction, labels=labels, regions=regions)
