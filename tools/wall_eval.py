@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 OUT = ROOT / "out" / "wall_eval"
 KINDS = ("maps", "maps_furnished")
+FUSION_RATIO = 0.8  # configs/default.yaml's fusion_ratio
 
 
 def policy_of(name):
@@ -43,7 +44,7 @@ def policy_of(name):
     name = name.split("|")[-1]
     if name == "baseline":
         return lambda row: bool(row["baseline"])
-    if name.startswith(("lr@", "lrwall@")):
+    if name.startswith(("lr@", "lrwall@", "lrlow@", "lrwalllow@")):
         return logistic_policy(name)
     kind, w, cap = name.split(":")
     feature = {"open": "sep_open", "ext": "sep_ext", "wall": "wall"}[kind]
@@ -60,7 +61,14 @@ def logistic_policy(name):
     kind, held_out, *cut = name.split("@")
     cut = float(cut[0]) if cut else 0.5
     rows = [r for r in bm.load(bm.TABLE) if r["map"] not in held_out.split("+")]
-    wall = kind == "lrwall"
+    wall = kind.startswith("lrwall")
+    if kind.endswith("low"):
+        # Only below the fusion ratio, where today's decision never fuses; above it, today's.
+        ratio = FUSION_RATIO
+        rows = [r for r in rows if r["score"] < ratio]
+        model = bm.fit_logistic(bm.design(rows, wall), np.array([1.0 - r["truth"] for r in rows]))
+        return lambda row: (bool(row["baseline"]) if row["score"] >= ratio
+                            else bool(model(bm.design([row], wall))[0] >= cut))
     model = bm.fit_logistic(bm.design(rows, wall), np.array([1.0 - r["truth"] for r in rows]))
     return lambda row: bool(model(bm.design([row], wall))[0] >= cut)
 
