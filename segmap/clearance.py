@@ -19,7 +19,7 @@ import numpy as np
 
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
-                             label_maxima, lookup, pool_blocks)
+                             inscribed_radii, label_maxima, lookup, pool_blocks)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
@@ -147,9 +147,12 @@ def remove_small_components(mask, max_cells, max_elongation=None):
         # distance transform over the box holding them all gives each its own.
         doubtful = small & (sizes > max_elongation * np.pi)
         if doubtful.any():
-            box = _bounding_box(doubtful[labels])
-            inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)
-            radius = label_maxima(distance_to_false(inside > 0), inside, count)
+            # Each in its own box, unless the boxes hold more than the image.
+            radius = inscribed_radii(labels, doubtful, count, labels.size)
+            if radius.size == 0:
+                box = _bounding_box(doubtful[labels])
+                inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)
+                radius = label_maxima(distance_to_false(inside > 0), inside, count)
             k = np.flatnonzero(doubtful)
             small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
     return mask & ~lookup(small, labels, False)

@@ -11,7 +11,7 @@ from scipy.spatial import ConvexHull
 
 from segmap.clearance import GAUSSIAN_TRUNCATE, pool
 from segmap.geometry import convex_hull
-from segmap.kernels.labels import components, gaussian_smooth
+from segmap.kernels.labels import components, gaussian_smooth, inscribed_radii
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -32,6 +32,25 @@ def test_components_are_scipys_eight_connected_labels(seed, density, shape):
     mask = np.random.default_rng(seed).random(shape) < density
     expected, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     assert np.array_equal(components(mask), expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_inscribed_radii_are_each_labels_largest_scipy_distance(seed):
+    rng = np.random.default_rng(seed)
+    mask = rng.random((80, 110)) < 0.55
+    labels = components(mask)
+    count = int(labels.max())
+    wanted = rng.random(count + 1) < 0.5
+    wanted[0] = False
+    radius = inscribed_radii(labels, wanted, count, 10 ** 9)
+    for k in range(1, count + 1):
+        if wanted[k]:
+            distance = ndimage.distance_transform_edt(np.pad(labels == k, 1))[1:-1, 1:-1]
+            assert radius[k] == distance[labels == k].max(), k
+        else:
+            assert radius[k] == 0
+    # Boxes holding more cells than allowed: no answer, the caller measures otherwise.
+    assert inscribed_radii(labels, wanted, count, 10).size == 0
 
 
 def test_components_of_no_cells():

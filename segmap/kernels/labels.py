@@ -16,54 +16,127 @@ def distance_to_false(mask):
     distance to the edge of the grid plus one cell.
     """
     height, width = mask.shape
-    # Along the columns a binary image needs no lower envelope: the distance
-    # to the nearest False cell above and below, swept row by row over a
-    # block of columns at a time, which reads the image in memory order.
     # Whole numbers of cells, exact in float32, which halves this scratch array.
     column = np.empty((height, width), dtype=np.float32)
     block = 64
     for b in prange((width + block - 1) // block):
-        c0 = b * block
-        c1 = min(c0 + block, width)
-        for c in range(c0, c1):
-            column[0, c] = 1.0 if mask[0, c] else 0.0
-        for r in range(1, height):
-            for c in range(c0, c1):
-                column[r, c] = column[r - 1, c] + 1.0 if mask[r, c] else 0.0
-        for c in range(c0, c1):
-            if column[height - 1, c] > 1.0:
-                column[height - 1, c] = 1.0
-        for r in range(height - 2, -1, -1):
-            for c in range(c0, c1):
-                if column[r + 1, c] + 1.0 < column[r, c]:
-                    column[r, c] = column[r + 1, c] + 1.0
-    # Along the rows, the lower envelope of the squared column distances
-    # (Felzenszwalb & Huttenlocher, 2012), with a False cell beyond each end.
-    w2 = width + 2
+        _column_distances(mask, column, b * block, min(b * block + block, width))
     dist = np.empty((height, width))
     for r in prange(height):
-        empty = True
-        for c in range(width):
-            if column[r, c] > 0.0:
-                empty = False
-                break
-        if empty:  # a row without a True cell (sparse masks have many)
-            for c in range(width):
-                dist[r, c] = 0.0
-            continue
-        f = np.empty(w2)
-        out = np.empty(w2)
-        v = np.empty(w2, dtype=np.int64)
-        z = np.empty(w2 + 1)
-        f[0] = 0.0
-        f[w2 - 1] = 0.0
-        for c in range(width):
-            g = np.float64(column[r, c])
-            f[c + 1] = g * g
-        _envelope_over(f, np.arange(w2), w2, 0, w2 - 1, out, v, z)
-        for c in range(width):
-            dist[r, c] = np.sqrt(out[c + 1])
+        _row_distances(column, dist, r)
     return dist
+
+
+@njit(cache=True, nogil=True)
+def _column_distances(mask, column, c0, c1):
+    # Along the columns a binary image needs no lower envelope: the distance
+    # to the nearest False cell above and below, swept row by row over the
+    # columns c0 .. c1 - 1 at once, which reads the image in memory order.
+    height = mask.shape[0]
+    for c in range(c0, c1):
+        column[0, c] = 1.0 if mask[0, c] else 0.0
+    for r in range(1, height):
+        for c in range(c0, c1):
+            column[r, c] = column[r - 1, c] + 1.0 if mask[r, c] else 0.0
+    for c in range(c0, c1):
+        if column[height - 1, c] > 1.0:
+            column[height - 1, c] = 1.0
+    for r in range(height - 2, -1, -1):
+        for c in range(c0, c1):
+            if column[r + 1, c] + 1.0 < column[r, c]:
+                column[r, c] = column[r + 1, c] + 1.0
+
+
+@njit(cache=True, nogil=True)
+def _row_distances(column, dist, r):
+    # Along row r, the lower envelope of the squared column distances
+    # (Felzenszwalb & Huttenlocher, 2012), with a False cell beyond each end.
+    width = column.shape[1]
+    empty = True
+    for c in range(width):
+        if column[r, c] > 0.0:
+            empty = False
+            break
+    if empty:  # a row without a True cell (sparse masks have many)
+        for c in range(width):
+            dist[r, c] = 0.0
+        return
+    w2 = width + 2
+    f = np.empty(w2)
+    out = np.empty(w2)
+    v = np.empty(w2, dtype=np.int64)
+    z = np.empty(w2 + 1)
+    f[0] = 0.0
+    f[w2 - 1] = 0.0
+    for c in range(width):
+        g = np.float64(column[r, c])
+        f[c + 1] = g * g
+    _envelope_over(f, np.arange(w2), w2, 0, w2 - 1, out, v, z)
+    for c in range(width):
+        dist[r, c] = np.sqrt(out[c + 1])
+
+
+@njit(cache=True, nogil=True)
+def inscribed_radii(labels, wanted, n_labels, max_work):
+    """The largest :func:`distance_to_false` of each wanted label's own cells (its inscribed disc).
+
+    Each label is measured in its own bounding box, one cell wider: the
+    nearest cell outside a label borders it, so the box holds it. The work
+    is the boxes' area, not the image's.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        1 .. n_labels, 0 for none.
+    wanted : ndarray of bool, shape (n_labels + 1,)
+    max_work : int
+        Give up (and return an empty array) when the boxes hold more cells
+        than this: many long diagonal labels, whose boxes are far larger
+        than they are.
+
+    Returns
+    -------
+    ndarray of float64, shape (n_labels + 1,) or (0,)
+        0 for the labels not wanted.
+    """
+    height, width = labels.shape
+    top = np.full(n_labels + 1, height, dtype=np.int64)
+    left = np.full(n_labels + 1, width, dtype=np.int64)
+    bottom = np.full(n_labels + 1, -1, dtype=np.int64)
+    right = np.full(n_labels + 1, -1, dtype=np.int64)
+    for r in range(height):
+        for c in range(width):
+            k = labels[r, c]
+            if k > 0 and wanted[k]:
+                top[k] = min(top[k], r)
+                bottom[k] = max(bottom[k], r)
+                left[k] = min(left[k], c)
+                right[k] = max(right[k], c)
+    work = 0
+    for k in range(1, n_labels + 1):
+        if bottom[k] >= 0:
+            work += (bottom[k] - top[k] + 3) * (right[k] - left[k] + 3)
+    if work > max_work:
+        return np.empty(0)
+    radius = np.zeros(n_labels + 1)
+    for k in range(1, n_labels + 1):
+        if bottom[k] < 0:
+            continue
+        r0, c0 = max(top[k] - 1, 0), max(left[k] - 1, 0)
+        r1, c1 = min(bottom[k] + 2, height), min(right[k] + 2, width)
+        mask = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                mask[r - r0, c - c0] = labels[r, c] == k
+        column = np.empty(mask.shape, dtype=np.float32)
+        _column_distances(mask, column, 0, c1 - c0)
+        dist = np.empty(mask.shape)
+        for r in range(r1 - r0):
+            _row_distances(column, dist, r)
+            for c in range(c1 - c0):
+                if mask[r, c] and dist[r, c] > radius[k]:
+                    radius[k] = dist[r, c]
+    return radius
 
 
 @njit(cache=True, nogil=True)
