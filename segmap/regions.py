@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .kernels.fill import clearance_fill
+from .kernels.fill import clearance_fill, clearance_refill
 from .kernels.labels import (border_saddles, count_labels, label_maxima,
                              largest_piece_of_each_label, lookup, nearest_cells, upsample_labels)
 
@@ -73,7 +73,12 @@ def basin_image(working, basin_of_cell, passable):
                            np.ascontiguousarray(passable))
 
 
-def fill_free_space(labels, passable, distance, levels_per_cell=4):
+#: The fill's priority levels per cell of distance: a quarter cell tells a doorway's middle from
+#: its sides, finer steps only cost buckets.
+FILL_LEVELS_PER_CELL = 4
+
+
+def fill_free_space(labels, passable, distance, levels_per_cell=None):
     """Label every passable cell connected to a labelled one (in place); returns the count.
 
     The widest space is reached first (a watershed on ``distance``, cells
@@ -81,7 +86,8 @@ def fill_free_space(labels, passable, distance, levels_per_cell=4):
     them: in doorways rather than half-way between their safe areas.
     """
     passable = np.ascontiguousarray(passable)
-    return int(clearance_fill(labels, passable, distance, levels_per_cell))
+    levels = FILL_LEVELS_PER_CELL if levels_per_cell is None else levels_per_cell
+    return int(clearance_fill(labels, passable, distance, levels))
 
 
 def largest_pieces(labels):
@@ -117,12 +123,16 @@ def keep_regions_whole(basin_labels, partition, fillable, distance):
     region += 1
     stray = (region > 0) & ~largest_pieces(region)
     del region
-    cleared = int(np.count_nonzero(stray))
-    if cleared:
-        basin_labels[stray] = -1
+    cells = np.flatnonzero(stray)
+    del stray
+    if cells.size:
+        basin_labels.flat[cells] = -1
         if fillable is not None:
-            fill_free_space(basin_labels, fillable, distance)
-    return cleared
+            # Only the cleared cells are unlabelled beside a label: the fill's other cells are
+            # all labelled, its unreached ones touch none.
+            clearance_refill(basin_labels, np.ascontiguousarray(fillable), distance,
+                             FILL_LEVELS_PER_CELL, cells)
+    return int(cells.size)
 
 
 def label_adjacency(labels, distance):

@@ -344,3 +344,24 @@ def test_the_unknown_canvas_around_a_map_is_cut_away_and_changes_nothing():
                           small.labels_in_image_frame())
     assert np.allclose([(r.x, r.y) for r in large.regions], [(r.x, r.y) for r in small.regions],
                        atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_refilling_cleared_cells_gives_the_whole_maps_fill(seed):
+    from segmap.kernels.fill import clearance_fill, clearance_refill
+    from segmap.kernels.labels import distance_to_false
+
+    rng = np.random.default_rng(seed)
+    passable = rng.random((90, 120)) < 0.8
+    distance = distance_to_false(passable)
+    labels = np.full(passable.shape, -1, dtype=np.int32)
+    seeds = passable & (rng.random(passable.shape) < 0.01)
+    labels[seeds] = rng.integers(0, 5, int(seeds.sum()))
+    clearance_fill(labels, passable, distance, 4)
+    # Clear some filled cells, as keeping a region in one piece does, and fill them again.
+    cleared = (labels >= 0) & ~seeds & (rng.random(passable.shape) < 0.2)
+    whole, part = labels.copy(), labels.copy()
+    whole[cleared] = part[cleared] = -1
+    filled = clearance_fill(whole, passable, distance, 4)
+    assert clearance_refill(part, passable, distance, 4, np.flatnonzero(cleared)) == filled
+    assert np.array_equal(part, whole)

@@ -44,7 +44,6 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
         Number of cells labelled by the flood.
     """
     height, width = labels.shape
-    n = height * width
     top = 0
     for r in range(height):
         for c in range(width):
@@ -52,23 +51,81 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
                 level = int(distance[r, c] * levels_per_cell)
                 if level > top:
                     top = level
-    # One bucket per level, each a list linked through ``link``. A cell is
-    # labelled exactly when it is queued (the frontier's cells already are),
-    # so its label says whether it was reached; 32-bit links halve the
-    # traffic of the one array as large as the map.
-    head = np.full(top + 1, -1, dtype=np.int64)
-    tail = np.full(top + 1, -1, dtype=np.int64)
-    link = np.full(n, -1, dtype=np.int32)
+    head, tail, link = _buckets(top, height * width)
     for r in range(height):
         for c in range(width):
             if labels[r, c] >= 0 and _on_frontier(labels, passable, r, c):
-                i = r * width + c
-                level = min(int(distance[r, c] * levels_per_cell), top)
-                if tail[level] < 0:
-                    head[level] = i
-                else:
-                    link[tail[level]] = i
-                tail[level] = i
+                _append(head, tail, link, min(int(distance[r, c] * levels_per_cell), top),
+                        r * width + c)
+    return _flood(labels, passable, distance, levels_per_cell, head, tail, link, top)
+
+
+@njit(cache=True, nogil=True)
+def clearance_refill(labels, passable, distance, levels_per_cell, cells):
+    """:func:`clearance_fill` of a few unlabelled cells, at their cost rather than the map's.
+
+    The same labels as :func:`clearance_fill` when ``cells`` are the only
+    unlabelled passable cells that a label borders (the cells a fill had
+    labelled, cleared again): the flood's frontier is then their labelled
+    neighbours, taken in raster order as the whole map's scan takes them,
+    and it reaches no other cell.
+
+    Parameters
+    ----------
+    labels, passable, distance, levels_per_cell
+        As for :func:`clearance_fill`.
+    cells : ndarray of int64
+        Flat indices of the unlabelled cells, in increasing order.
+
+    Returns
+    -------
+    filled : int
+    """
+    height, width = labels.shape
+    frontier = np.empty(8 * cells.shape[0], dtype=np.int64)
+    count = 0
+    for i in cells:
+        r = i // width
+        c = i - r * width
+        for k in range(8):
+            rr = r + _NEIGHBOUR_ROWS[k]
+            cc = c + _NEIGHBOUR_COLS[k]
+            if 0 <= rr < height and 0 <= cc < width and labels[rr, cc] >= 0:
+                frontier[count] = rr * width + cc
+                count += 1
+    frontier = np.unique(frontier[:count])
+    top = 0
+    for i in frontier:
+        top = max(top, int(distance[i // width, i % width] * levels_per_cell))
+    head, tail, link = _buckets(top, height * width)
+    for i in frontier:
+        _append(head, tail, link, int(distance[i // width, i % width] * levels_per_cell), i)
+    return _flood(labels, passable, distance, levels_per_cell, head, tail, link, top)
+
+
+@njit(cache=True, nogil=True)
+def _buckets(top, n):
+    # One bucket per level, each a list linked through ``link`` (32 bits, written only for the
+    # cells queued: a flood over a few cells touches only their pages of it).
+    return (np.full(top + 1, -1, dtype=np.int64), np.full(top + 1, -1, dtype=np.int64),
+            np.empty(n, dtype=np.int32))
+
+
+@njit(cache=True, nogil=True)
+def _append(head, tail, link, level, i):
+    link[i] = -1
+    if tail[level] < 0:
+        head[level] = i
+    else:
+        link[tail[level]] = i
+    tail[level] = i
+
+
+@njit(cache=True, nogil=True)
+def _flood(labels, passable, distance, levels_per_cell, head, tail, link, top):
+    # A cell is labelled exactly when it is queued (the frontier's cells already are), so its
+    # label says whether it was reached.
+    height, width = labels.shape
     filled = 0
     current = top
     while current >= 0:
@@ -87,15 +144,10 @@ def clearance_fill(labels, passable, distance, levels_per_cell):
             cc = c + _NEIGHBOUR_COLS[k]
             if rr < 0 or rr >= height or cc < 0 or cc >= width:
                 continue
-            j = rr * width + cc
             if labels[rr, cc] >= 0 or not passable[rr, cc]:
                 continue
             labels[rr, cc] = value
             filled += 1
-            level = min(int(distance[rr, cc] * levels_per_cell), current)
-            if tail[level] < 0:
-                head[level] = j
-            else:
-                link[tail[level]] = j
-            tail[level] = j
+            _append(head, tail, link, min(int(distance[rr, cc] * levels_per_cell), current),
+                    rr * width + cc)
     return filled
