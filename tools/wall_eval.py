@@ -55,7 +55,8 @@ def policy_of(name):
 def logistic_policy(name):
     """``lr@MAP`` / ``lrwall@MAP``: fuse where tools/border_model.py's logistic model, without or
     with the wall features, fitted on out/border_features/features.csv without MAP's rows (``all``:
-    with every map's), says the two parts lie in one room."""
+    with every map's), says the two parts lie in one room. ``lrlow`` / ``lrwalllow``: the same
+    model fitted on, and deciding, only the candidates below the fusion ratio."""
     import border_model as bm
 
     kind, held_out, *cut = name.split("@")
@@ -168,7 +169,8 @@ def main(argv=None):
                              "from which they fuse (0.5); as policies, lr@all and lrwall@all[@CUT] "
                              "are the models fitted on every map")
     parser.add_argument("--nested-cut", metavar="MODEL",
-                        help="lr or lrwall with its cut chosen inside each fold among --cuts")
+                        help="lr, lrwall, lrlow or lrwalllow with its cut chosen inside each fold "
+                             "among --cuts")
     parser.add_argument("--cuts", nargs="+", type=float, default=[0.5, 0.6, 0.7, 0.8])
     args = parser.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
