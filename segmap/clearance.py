@@ -143,11 +143,12 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     if max_elongation is not None:
         # Every cell is at least 1 from the outside, so a component of at most
         # max_elongation unit discs is compact whatever its shape; only the
-        # others need their inscribed disc. Components do not touch, so one
-        # distance transform over the box holding them all gives each its own.
+        # others need their inscribed disc, each measured in its own box.
+        # Components do not touch, so where those boxes would hold more cells
+        # than the image, one distance transform over the box holding them all
+        # gives each its own.
         doubtful = small & (sizes > max_elongation * np.pi)
         if doubtful.any():
-            # Each in its own box, unless the boxes hold more than the image.
             radius = inscribed_radii(labels, doubtful, count, labels.size)
             if radius.size == 0:
                 box = _bounding_box(doubtful[labels])

@@ -73,8 +73,8 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
 
     With several maps and several cores, maps of at most
     :data:`SHARED_CORE_CELLS` cells are segmented side by side, each on one
-    core, and a larger map waits for every core; maps start in the order of
-    ``jobs``. Otherwise (one map or one core, or a numba threading layer that
+    core (as many at once as there are cores), and a larger map waits for
+    every core; the maps with the largest files start first. Otherwise (one map or one core, or a numba threading layer that
     cannot run kernels from two threads at once) the maps are segmented one
     after another, each one's outputs written on a second thread while the
     next is segmented. The outputs of a map are the same either way.

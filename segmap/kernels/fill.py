@@ -87,6 +87,8 @@ def clearance_refill(labels, passable, distance, levels_per_cell, cells):
     for i in cells:
         r = i // width
         c = i - r * width
+        if not passable[r, c] or labels[r, c] >= 0:
+            continue  # not a cell the flood can enter
         for k in range(8):
             rr = r + _NEIGHBOUR_ROWS[k]
             cc = c + _NEIGHBOUR_COLS[k]
