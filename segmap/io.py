@@ -406,8 +406,11 @@ def map_files(path):
     path = Path(path)
     if path.suffix.lower() in YAML_SUFFIXES:
         image = referenced_image(path)
-        if image is not None and image.is_file():
-            return [path, image]
+        try:
+            if image is not None and image.is_file():
+                return [path, image]
+        except (OSError, ValueError):  # e.g. an embedded NUL byte: the loader reports it
+            pass
     return [path]
 
 

@@ -84,3 +84,14 @@ def test_core_budget_gives_a_large_map_every_core_and_serves_in_turn():
         thread.join(5)
     assert granted == ["small 1", "large", "small 2"]
     assert threads_seen == {"small 1": 1, "large": 2, "small 2": 1}
+
+
+def test_a_yaml_naming_an_unusable_image_path_is_reported_in_its_place(tmp_path):
+    # Sizing the maps to order them must not stumble where the loader gives a clean error.
+    bad = tmp_path / "long.yaml"  # a name too long for the file system: stat raises
+    bad.write_text(f"image: {'a' * 5000}.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                   "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    jobs = [(bad, tmp_path / "long"), (SAMPLES[0], tmp_path / "office")]
+    results = list(segment_maps(jobs, Params(), include_timings=False))
+    assert isinstance(results[0][2], SegmapError) and "long.yaml" in str(results[0][2])
+    assert results[1][2]["regions"] > 0
