@@ -53,8 +53,8 @@ from .errors import SegmapError
 from .grid import FREE, OCCUPIED
 from .io import image_origin
 from .kernels.labels import components
-from .kernels.paths import (chain_measures, chain_of, descent_field, descent_seeds, drop_collinear,
-                            follow_parents, point_clearances, point_components,
+from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
+                            follow_descent, point_clearances, point_components,
                             polyline_clearances, pull_keeping_clearance, shared_tail,
                             widest_cell_path)
 
@@ -237,19 +237,12 @@ class Planner:
 
     def _prepare(self):
         self.alive = self.region_of_basin > 0
-        # The descent starts from the map cells of working cells that have a
-        # convergence chain in a live basin, the basin of the map cell itself:
-        # a working cell can carry a basin without a chain (cells the
-        # segmentation gave a basin afterwards), and a cell that a region kept
-        # whole gave to another basin is reached by that basin's descent.
-        self.live_labels, seed = descent_seeds(self.basin_labels, self.alive, self.basin_of_cell,
-                                               self.steps, self.passable, self.factor,
-                                               self.working_shape[1])
         self.component = components(self.passable)
         self.pose_rows, self.pose_cols = self._working_poses()
-        (self.descent_parent, self.descent_root, self.descent_basin,
-         self.descent_length, self.descent_lowest) = descent_field(
-            self.passable, self.live_labels, seed, self.distance_m)
+        (self.descent_basin, self.descent_slot, self.open_cells, self.descent_parent,
+         self.open_root, self.open_length, self.open_lowest) = descent_field(
+            self.basin_labels, self.alive, self.basin_of_cell, self.steps, self.passable,
+            self.distance_m, self.factor, self.working_shape[1])
         # The basin each free cell's descent reaches: its own, but in the
         # pieces of a basin that only clutter joins to its seeds. Basins
         # border each other where these touch, so every border has an edge path.
@@ -305,10 +298,34 @@ class Planner:
         return np.where(score.max(axis=1) > 0, best, -1)
 
     # -- the basin graph ---------------------------------------------------------
+    def descent(self, cells):
+        """The descent of map cells (flat indices) to their basin's seeds.
+
+        Returns
+        -------
+        root : ndarray of int64
+            The seed each descent ends at (the cell itself on a seed), -1
+            where the cell has none.
+        length : ndarray of float64
+            Its length in map cells (0 on a seed, ``inf`` where none).
+        lowest : ndarray of float64
+            Its least clearance in metres (-1 where none).
+        """
+        cells = np.asarray(cells, dtype=np.int64)
+        slot = self.descent_slot[cells]
+        at_seed = (self.descent_basin[cells] >= 0) & (slot < 0)
+        open_slot = np.maximum(slot, 0)
+        is_open = slot >= 0
+        root = np.where(at_seed, cells, np.where(is_open, self.open_root[open_slot], -1))
+        length = np.where(at_seed, 0.0, np.where(is_open, self.open_length[open_slot], np.inf))
+        lowest = np.where(at_seed, self.distance_m.ravel()[cells],
+                          np.where(is_open, self.open_lowest[open_slot], -1.0))
+        return root, length, lowest
+
     def _ascent_measures(self, cells):
         # Length (map cells) and least clearance of the ascents of map cells,
         # without building them: the descent plus the root seed's chain.
-        roots = self.descent_root[cells]
+        roots, descent_length, descent_lowest = self.descent(cells)
         reached = roots >= 0
         roots = np.where(reached, roots, 0)
         width = self.grid.shape[1]
@@ -316,9 +333,8 @@ class Planner:
         root_r, root_c = np.divmod(roots, width)
         hop = np.hypot(self.pose_rows[working] - root_r, self.pose_cols[working] - root_c)
         hop = np.where(np.isnan(hop), 0.0, hop)
-        length = np.where(reached, self.descent_length[cells] + hop + self.chain_length[working],
-                          np.inf)
-        lowest = np.minimum(self.descent_lowest[cells], self.chain_lowest[working])
+        length = np.where(reached, descent_length + hop + self.chain_length[working], np.inf)
+        lowest = np.minimum(descent_lowest, self.chain_lowest[working])
         return length, lowest
 
     def _basin_graph(self):
@@ -335,7 +351,7 @@ class Planner:
         if borders["a"].size == 0:
             return graph
         # The convergence paths of the borders' seeds are measured, and only those.
-        roots = self.descent_root[np.concatenate([borders["cell_a"], borders["cell_b"]])]
+        roots = self.descent(np.concatenate([borders["cell_a"], borders["cell_b"]]))[0]
         self.chain_length, self.chain_lowest = chain_measures(
             self.next_cell, self.steps, self.pose_rows, self.pose_cols, self.passable,
             self.distance_m, self.working_shape[1], float(self.factor),
@@ -369,7 +385,7 @@ class Planner:
         if ascent is not None:
             return ascent
         width = self.grid.shape[1]
-        cells = follow_parents(self.descent_parent, cell)
+        cells = follow_descent(self.descent_slot, self.descent_parent, cell)
         rows, cols = np.divmod(cells, width)
         chain = chain_of(self.next_cell, self.steps, int(self._working_of(cells[-1:])[0]))
         # The descent, pulled taut up to the first pose of the chain (or, when

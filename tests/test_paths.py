@@ -208,9 +208,10 @@ def test_route_from_a_fill_labelled_cell_reaches_the_safe_area_first(office_case
     segmentation, planner = office_case
     grid = segmentation.grid
     # The fill-labelled cell farthest from the safe area (by its free path).
-    cell = int(np.argmax(np.where(np.isfinite(planner.descent_length), planner.descent_length, -1)))
+    length = planner.descent(planner.open_cells)[1]
+    cell = int(planner.open_cells[np.argmax(np.where(np.isfinite(length), length, -1))])
     row, col = divmod(cell, grid.shape[1])
-    assert segmentation.passable[row, col] and planner.descent_length[cell] > 3
+    assert segmentation.passable[row, col] and planner.descent([cell])[1][0] > 3
     start = grid.cell_to_world(row, col)
     route = planner.route(start, grid.cell_to_world(20 + 40, 20 + 300))
     assert_path_free(segmentation.passable, route.rows, route.cols)

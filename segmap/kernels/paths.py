@@ -367,51 +367,12 @@ def shared_tail(a, b):
 
 # -- searches over map cells --------------------------------------------------
 @njit(cache=True, nogil=True)
-def descent_seeds(basin_labels, alive, basin_of_cell, steps, passable, factor, working_width):
-    """The live basin of each map cell, and the cells :func:`descent_field` starts from.
-
-    Parameters
-    ----------
-    basin_labels : ndarray of int32, shape (H, W)
-        Basin of each map cell, -1 for none.
-    alive : ndarray of bool, shape (n_basins,)
-        Basins that belong to a region.
-    basin_of_cell, steps : ndarray, shape (n_working,)
-        The mean-shift's basin and steps to the mode of each working cell.
-    passable : ndarray of bool, shape (H, W)
-    factor, working_width : int
-        Map cells per working cell, working cells per row.
-
-    Returns
-    -------
-    live : ndarray of int32, shape (H, W)
-        The cell's basin where it is alive, -1 elsewhere.
-    seed : ndarray of bool, shape (H, W)
-        Passable cells of a live basin whose working cell has a convergence
-        chain (steps >= 0) in that same basin.
-    """
-    height, width = basin_labels.shape
-    live = np.full((height, width), -1, dtype=np.int32)
-    seed = np.zeros((height, width), dtype=np.bool_)
-    for r in range(height):
-        base = (r // factor) * working_width
-        for c in range(width):
-            b = basin_labels[r, c]
-            if b < 0 or not alive[b]:
-                continue
-            live[r, c] = b
-            w = base + c // factor
-            seed[r, c] = passable[r, c] and steps[w] >= 0 and basin_of_cell[w] == b
-    return live, seed
-
-
-@njit(cache=True, nogil=True)
-def descent_field(passable, labels, seed, distance):
+def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance, factor,
+                  working_width):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
 
-    A multi-source search from the seed cells (map cells of safe working
-    cells) that settles cells by decreasing bottleneck clearance (the least
-    ``distance`` on the way), and by length among equal bottlenecks, so a
+    A multi-source search from the seed cells that settles cells by
+    decreasing bottleneck clearance (the least ``distance`` on the way), and by length among equal bottlenecks, so a
     path through a doorway keeps to its middle instead of grazing a jamb as
     the plain shortest path would. A labelled cell is entered only from a
     cell of its own label, so the path of a cell the fill labelled stays in
@@ -424,94 +385,140 @@ def descent_field(passable, labels, seed, distance):
     cell, as it reaches unlabelled cells, so every labelled free cell
     connected to a seed gets a path, into the basin that reaches it.
 
+    The seeds are the passable cells of a live basin whose working cell has a
+    convergence chain (steps >= 0) in that same basin: a working cell can
+    carry a basin without a chain (cells the segmentation gave a basin
+    afterwards), and a cell that a region kept whole gave to another basin is
+    reached by that basin's descent. Nearly every free cell is a seed (only
+    a band along the walls is not) and a seed's path is itself, so paths are
+    kept for the other free cells ("open" cells) alone: two arrays over the
+    map, not five.
+
     Parameters
     ----------
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each map cell, -1 for none.
+    alive : ndarray of bool, shape (n_basins,)
+        Basins that belong to a region.
+    basin_of_cell, steps : ndarray, shape (n_working,)
+        The mean-shift's basin and steps to the mode of each working cell.
     passable : ndarray of bool, shape (H, W)
-    labels : ndarray of int32, shape (H, W)
-        Basin of each cell, -1 for none.
-    seed : ndarray of bool, shape (H, W)
-        Cells whose working cell is safe and belongs to a basin.
     distance : ndarray of float64, shape (H, W)
         Clearance of each cell.
+    factor, working_width : int
+        Map cells per working cell, working cells per row.
 
     Returns
     -------
-    parent : ndarray of int32, shape (H * W,)
-        Next cell towards the seeds (flat index), -1 on seeds and unreached cells.
-    root : ndarray of int32, shape (H * W,)
-        The seed each path ends at (itself on a seed), -1 where unreached.
     basin : ndarray of int32, shape (H * W,)
-        The basin reached (the cell's own label but in pieces of the second
-        search), -1 where unreached.
-    length : ndarray of float64, shape (H * W,)
+        The basin each free cell's path reaches: its own on seeds, and on the
+        other free cells ("open" cells) their live basin but in pieces of the
+        second search; -1 where unreached and on cells that are not free.
+    slot : ndarray of int32, shape (H * W,)
+        Index of each open cell in the arrays below, -1 on every other cell
+        (so the seeds are the cells with ``basin >= 0`` and ``slot < 0``).
+    cells : ndarray of int64, shape (n_open,)
+        The open cells (flat index), in raster order.
+    parent : ndarray of int64, shape (n_open,)
+        Next cell towards the seeds (flat index), -1 where unreached.
+    root : ndarray of int64, shape (n_open,)
+        The seed the path ends at, -1 where unreached.
+    length : ndarray of float64, shape (n_open,)
         Path length in cells (``inf`` where unreached).
-    lowest : ndarray of float64, shape (H * W,)
+    lowest : ndarray of float64, shape (n_open,)
         Least clearance along the path (-1 where unreached).
     """
     height, width = passable.shape
     n = height * width
-    parent = np.full(n, -1, dtype=np.int32)
-    root = np.full(n, -1, dtype=np.int32)
-    basin = np.full(n, -1, dtype=np.int32)
-    length = np.full(n, np.inf)
-    lowest = np.full(n, -1.0)
+    flat_distance = distance.ravel()
+    basin = np.empty(n, dtype=np.int32)
+    n_open = 0
+    for r in range(height):
+        base = (r // factor) * working_width
+        for c in range(width):
+            b = basin_labels[r, c]
+            w = base + c // factor
+            is_seed = passable[r, c] and b >= 0 and alive[b] and steps[w] >= 0 \
+                and basin_of_cell[w] == b
+            basin[r * width + c] = b if is_seed else -1
+            n_open += passable[r, c] and not is_seed
+    slot = np.full(n, -1, dtype=np.int32)
+    cells = np.empty(n_open, dtype=np.int64)
+    labels = np.empty(n_open, dtype=np.int32)
+    k = 0
+    for r in range(height):
+        for c in range(width):
+            if passable[r, c] and basin[r * width + c] < 0:
+                b = basin_labels[r, c]
+                slot[r * width + c] = k
+                cells[k] = r * width + c
+                labels[k] = b if b >= 0 and alive[b] else -1
+                k += 1
+    parent = np.full(n_open, -1, dtype=np.int64)
+    root = np.full(n_open, -1, dtype=np.int64)
+    length = np.full(n_open, np.inf)
+    lowest = np.full(n_open, -1.0)
     heap = [(0.0, 0.0, np.int64(0))]
     heap.pop()
-    for r in range(height):
-        for c in range(width):
-            if seed[r, c]:
-                i = r * width + c
-                root[i] = i
-                basin[i] = labels[r, c]
-                length[i] = 0.0
-                lowest[i] = distance[r, c]
-    # The search starts from the seeds next to free cells that are not seeds
-    # (most free cells are seeds, and most seeds have only seeds around them).
+    # The search starts from the seeds next to open cells, each queued once.
     queued = np.zeros(n, dtype=np.bool_)
-    for r in range(height):
-        for c in range(width):
-            if not passable[r, c] or seed[r, c]:
-                continue
-            for k in range(8):
-                rr = r + _NEIGHBOUR_ROWS[k]
-                cc = c + _NEIGHBOUR_COLS[k]
-                if 0 <= rr < height and 0 <= cc < width and seed[rr, cc] \
-                        and not queued[rr * width + cc]:
-                    queued[rr * width + cc] = True
-                    heapq.heappush(heap, (-distance[rr, cc], 0.0, np.int64(rr * width + cc)))
-    queued[:] = False
-    _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
-             queued, False)
-    # The second search, from the reached cells next to labelled free cells
+    for k in range(n_open):
+        r = cells[k] // width
+        c = cells[k] - r * width
+        for d in range(8):
+            rr = r + _NEIGHBOUR_ROWS[d]
+            cc = c + _NEIGHBOUR_COLS[d]
+            if 0 <= rr < height and 0 <= cc < width:
+                j = rr * width + cc
+                if basin[j] >= 0 and slot[j] < 0 and not queued[j]:
+                    queued[j] = True
+                    heapq.heappush(heap, (-flat_distance[j], 0.0, j))
+    fixed = np.zeros(n_open, dtype=np.bool_)
+    _descend(heap, labels, flat_distance, width, height, slot, basin, parent, root, length,
+             lowest, fixed, False)
+    # The second search, from the reached cells next to labelled open cells
     # still unreached; cells reached by the first keep their paths. Most maps
     # have no such cell, and then no second search.
-    fixed = root >= 0
-    for r in range(height):
-        for c in range(width):
-            if fixed[r * width + c] or not passable[r, c] or labels[r, c] < 0:
-                continue
-            for k in range(8):
-                rr = r + _NEIGHBOUR_ROWS[k]
-                cc = c + _NEIGHBOUR_COLS[k]
+    for k in range(n_open):
+        fixed[k] = root[k] >= 0
+    for k in range(n_open):
+        i = cells[k]
+        if fixed[k] or labels[k] < 0:
+            continue
+        r = i // width
+        c = i - r * width
+        for d in range(8):
+            rr = r + _NEIGHBOUR_ROWS[d]
+            cc = c + _NEIGHBOUR_COLS[d]
+            if 0 <= rr < height and 0 <= cc < width:
                 j = rr * width + cc
-                if 0 <= rr < height and 0 <= cc < width and fixed[j]:
-                    heapq.heappush(heap, (-lowest[j], length[j], np.int64(j)))
+                if basin[j] >= 0 and slot[j] < 0:
+                    heapq.heappush(heap, (-flat_distance[j], 0.0, j))
+                elif slot[j] >= 0 and fixed[slot[j]]:
+                    heapq.heappush(heap, (-lowest[slot[j]], length[slot[j]], j))
     if len(heap) > 0:
-        _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest,
-                 fixed, True)
-    return parent, root, basin, length, lowest
+        _descend(heap, labels, flat_distance, width, height, slot, basin, parent, root,
+                 length, lowest, fixed, True)
+    return basin, slot, cells, parent, root, length, lowest
 
 
 @njit(cache=True, nogil=True)
-def _descend(heap, passable, labels, seed, distance, parent, root, basin, length, lowest, fixed,
-             any_label):
-    # The search of descent_field from the cells on the heap; ``fixed`` cells
-    # are not entered, and ``any_label`` enters labelled cells from any basin.
-    height, width = passable.shape
+def _descend(heap, labels, distance, width, height, slot, basin, parent, root, length, lowest,
+             fixed, any_label):
+    # The search of descent_field from the cells on the heap (flat arrays;
+    # ``labels`` of the open cells); ``fixed`` open cells are not entered, and
+    # ``any_label`` enters labelled cells from any basin. A seed's path is
+    # itself: length 0, its own clearance.
     while len(heap) > 0:
         key, d, i = heapq.heappop(heap)
-        if -key < lowest[i] or (-key == lowest[i] and d > length[i]):
-            continue
+        s = slot[i]
+        if s >= 0:
+            here_lowest, here_root = lowest[s], root[s]
+            if -key < here_lowest or (-key == here_lowest and d > length[s]):
+                continue
+        else:
+            here_lowest, here_root = distance[i], i
+        here_basin = basin[i]
         r = i // width
         c = i - r * width
         for k in range(8):
@@ -519,37 +526,37 @@ def _descend(heap, passable, labels, seed, distance, parent, root, basin, length
             cc = c + _NEIGHBOUR_COLS[k]
             if rr < 0 or rr >= height or cc < 0 or cc >= width:
                 continue
-            if not passable[rr, cc] or seed[rr, cc]:
-                continue
             j = rr * width + cc
-            if fixed[j]:
+            t = slot[j]
+            if t < 0 or fixed[t]:
                 continue
-            if not any_label and labels[rr, cc] >= 0 and labels[rr, cc] != basin[i]:
+            if not any_label and labels[t] >= 0 and labels[t] != here_basin:
                 continue
             nd = d + _NEIGHBOUR_COSTS[k]
-            nb = min(lowest[i], distance[rr, cc])
-            if nb > lowest[j] or (nb == lowest[j] and nd < length[j]):
-                length[j] = nd
-                lowest[j] = nb
-                parent[j] = i
-                root[j] = root[i]
-                basin[j] = basin[i]
-                heapq.heappush(heap, (-nb, nd, np.int64(j)))
+            nb = min(here_lowest, distance[j])
+            if nb > lowest[t] or (nb == lowest[t] and nd < length[t]):
+                length[t] = nd
+                lowest[t] = nb
+                parent[t] = i
+                root[t] = here_root
+                basin[j] = here_basin
+                heapq.heappush(heap, (-nb, nd, j))
 
 
 @njit(cache=True, nogil=True)
-def follow_parents(parent, start):
-    """Flat cells from ``start`` along ``parent`` until a cell without one."""
+def follow_descent(slot, parent, start):
+    """Flat cells from ``start`` along the descent's parents until a cell without one."""
     count = 1
     cell = start
-    while parent[cell] >= 0:
-        cell = parent[cell]
+    while slot[cell] >= 0 and parent[slot[cell]] >= 0:
+        cell = parent[slot[cell]]
         count += 1
     out = np.empty(count, dtype=np.int64)
     cell = start
     for k in range(count):
         out[k] = cell
-        cell = parent[cell]
+        if k + 1 < count:
+            cell = parent[slot[cell]]
     return out
 
 
