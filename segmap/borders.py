@@ -3,10 +3,15 @@
 Regions and the mean-shift's basins are both label images; the basin graph
 the planner searches and the region graph a user sees both have an edge per
 pair of labels whose cells are 8-neighbours. :func:`border_pairs` finds those
-pairs in one pass over the image, with the best place to cross each border.
+pairs in one pass over the image, with the best place to cross each border;
+:func:`touching_pairs` and :func:`summarise_borders` are its two halves, so a
+coarser labelling of the same cells (regions made of basins) is summarised
+from the finer one's touching cells without another pass over the image.
 """
 
 import numpy as np
+
+from .kernels.labels import touching_cells
 
 
 def border_pairs(labels, distance):
@@ -32,43 +37,36 @@ def border_pairs(labels, distance):
         labelled ``a``), ``clearance`` (of the crossing) and ``border_cells``
         (cells of either label with an 8-neighbour of the other).
     """
-    # Neighbours are found on the flat image, at a fixed offset each, rather
-    # than on 2-D slices: comparing contiguous 1-D views and taking indices
-    # with flatnonzero is about twice as fast, and border_pairs runs twice on
-    # every `segmap segment` run. The parts come in the same order as cells
-    # and directions would on slices.
-    height, width = labels.shape
-    size = labels.size
+    return summarise_borders(touching_pairs(labels), distance)
+
+
+def touching_pairs(labels):
+    """Every pair of touching cells of different labels, as ``(a, b, cell_a, cell_b, diagonal)``.
+
+    ``a < b`` are the labels of ``cell_a`` and ``cell_b`` (flat indices);
+    ``diagonal`` says whether the two are diagonal neighbours.
+    """
+    first, second, diagonal = touching_cells(np.ascontiguousarray(labels))
     flat = np.ascontiguousarray(labels).ravel()
-    valid = flat >= 0
-    edge = np.ones(labels.shape, dtype=bool)
-    edge[:, -1] = False
-    valid_not_last = valid & edge.ravel()          # may step to col + 1
-    edge[:, -1] = True
-    edge[:, 0] = False
-    valid_not_first = valid & edge.ravel()         # may step to col - 1
-    parts = []
-    for offset, diagonal, first_ok in ((1, False, valid_not_last), (width, False, valid),
-                                       (width + 1, True, valid_not_last),
-                                       (width - 1, True, valid_not_first)):
-        if offset <= 0 or offset >= size:
-            continue
-        touching = (flat[:-offset] != flat[offset:]) & first_ok[:-offset] & valid[offset:]
-        ia = np.flatnonzero(touching)
-        ib = ia + offset
-        la, lb = flat[ia].astype(np.int64), flat[ib].astype(np.int64)
-        swap = la > lb
-        parts.append((np.where(swap, lb, la), np.where(swap, la, lb),
-                      np.where(swap, ib, ia), np.where(swap, ia, ib),
-                      np.full(la.shape, diagonal)))
-    empty = {"a": np.zeros(0, np.int64), "b": np.zeros(0, np.int64),
-             "cell_a": np.zeros(0, np.int64), "cell_b": np.zeros(0, np.int64),
-             "clearance": np.zeros(0), "border_cells": np.zeros(0, np.int64)}
-    if not parts:
-        return empty
-    a, b, cell_a, cell_b, diagonal = (np.concatenate(column) for column in zip(*parts))
+    return ordered_pairs(flat[first].astype(np.int64), flat[second].astype(np.int64),
+                         first, second, diagonal)
+
+
+def ordered_pairs(label_first, label_second, first, second, diagonal):
+    """Touching cells relabelled so that ``a < b``: ``(a, b, cell_a, cell_b, diagonal)``."""
+    swap = label_first > label_second
+    return (np.where(swap, label_second, label_first), np.where(swap, label_first, label_second),
+            np.where(swap, second, first), np.where(swap, first, second), diagonal)
+
+
+def summarise_borders(pairs, distance):
+    """:func:`border_pairs` of the touching cells ``pairs`` (as :func:`touching_pairs` gives them)."""
+    a, b, cell_a, cell_b, diagonal = pairs
     if a.size == 0:
-        return empty
+        return {"a": np.zeros(0, np.int64), "b": np.zeros(0, np.int64),
+                "cell_a": np.zeros(0, np.int64), "cell_b": np.zeros(0, np.int64),
+                "clearance": np.zeros(0), "border_cells": np.zeros(0, np.int64)}
+    size = np.asarray(distance).size
     flat_distance = np.asarray(distance).ravel()
     clearance = np.minimum(flat_distance[cell_a], flat_distance[cell_b])
     base = int(max(a.max(), b.max())) + 1

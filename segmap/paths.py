@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .borders import border_pairs
+from .borders import ordered_pairs, summarise_borders, touching_pairs
 from .clearance import known_part
 from .errors import SegmapError
 from .grid import FREE, OCCUPIED
@@ -344,7 +344,8 @@ class Planner:
         graph = nx.Graph()
         graph.add_nodes_from(np.flatnonzero(self.alive).tolist())
         # Only free cells can be crossed: clutter labelled with a region is not.
-        borders = border_pairs(self.reached_basin, self.distance_m)
+        self._touching = touching_pairs(self.reached_basin)
+        borders = summarise_borders(self._touching, self.distance_m)
         self.basin_borders = borders
         self.border_length = np.full(borders["a"].shape, np.inf)
         self._edges = []
@@ -558,7 +559,8 @@ class Planner:
         while True:
             window = np.array([min(r0, r1) - margin, min(c0, c1) - margin,
                                max(r0, r1) + margin + 2, max(c0, c1) + margin + 2], dtype=np.int64)
-            cells = widest_cell_path(self.passable, self.distance_m, sources, targets, window)
+            cells = widest_cell_path(self.passable, self.distance_m, self.grid.resolution,
+                                     sources, targets, window)
             whole = window[0] <= 0 and window[1] <= 0 and window[2] >= height and window[3] >= width
             if cells.size or whole:
                 break
@@ -697,9 +699,14 @@ class Planner:
     def _find_region_crossings(self):
         # One sort over the basin borders: of each pair of regions, the usable
         # basin border of highest clearance, ties to the lowest border index.
-        region_of = np.append(self.region_of_basin, 0)
-        region_labels = region_of[self.reached_basin] - 1
-        regions = border_pairs(region_labels, self.distance_m)
+        # Cells of two regions touch where cells of two of their basins do.
+        a, b, cell_a, cell_b, diagonal = self._touching
+        region_a = self.region_of_basin[a].astype(np.int64) - 1
+        region_b = self.region_of_basin[b].astype(np.int64) - 1
+        across = (region_a != region_b) & (region_a >= 0) & (region_b >= 0)
+        regions = summarise_borders(ordered_pairs(region_a[across], region_b[across],
+                                                  cell_a[across], cell_b[across],
+                                                  diagonal[across]), self.distance_m)
         borders = self.basin_borders
         ra = self.region_of_basin[borders["a"]].astype(np.int64)
         rb = self.region_of_basin[borders["b"]].astype(np.int64)

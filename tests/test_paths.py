@@ -13,8 +13,9 @@ from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import image_origin, load_map
+from segmap.kernels.labels import distance_to_false
 from segmap.kernels.paths import (bottleneck_clearances, drop_collinear, segment_clearance,
-                                  string_pull)
+                                  string_pull, widest_cell_path)
 from segmap.params import Params
 from segmap.paths import Planner, paths_record, routing_npz_bytes
 from segmap.writers import render_outputs, write_segmentation
@@ -126,6 +127,53 @@ def test_bottleneck_is_the_widest_gap():
     distance[4, 6:8] = 0.8
     best = bottleneck_clearances(passable, distance, np.array([0, 0]), np.array([80, 1]))
     assert best.tolist() == [0.8, 1.0]
+
+
+def _widest_then_shortest(passable, distance, sources, targets):
+    """The best bottleneck and the shortest length at it, plainly: networkx over
+    the cells at least as clear as each candidate bottleneck, clearest first."""
+    import networkx as nx
+
+    height, width = passable.shape
+    for floor in sorted(set(distance[passable].tolist()), reverse=True):
+        graph = nx.Graph()
+        for r, c in zip(*np.nonzero(passable & (distance >= floor))):
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < height and 0 <= cc < width and passable[rr, cc] \
+                        and distance[rr, cc] >= floor:
+                    graph.add_edge(r * width + c, rr * width + cc, weight=float(np.hypot(dr, dc)))
+        graph.add_nodes_from(s for s in sources if distance.flat[s] >= floor)
+        graph.add_node("in")
+        graph.add_node("out")
+        graph.add_edges_from(("in", s, {"weight": 0.0}) for s in sources if s in graph)
+        graph.add_edges_from((t, "out", {"weight": 0.0}) for t in targets if t in graph)
+        if nx.has_path(graph, "in", "out"):
+            return floor, nx.dijkstra_path_length(graph, "in", "out")
+    return None, None
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_widest_cell_path_is_the_widest_then_the_shortest(seed):
+    # Blocks of free space of several widths, and salt, so bottlenecks differ.
+    rng = np.random.default_rng(seed)
+    passable = np.kron(rng.random((6, 7)) > 0.3, np.ones((4, 4), dtype=bool))
+    passable &= rng.random(passable.shape) > 0.03
+    width = passable.shape[1]
+    distance = distance_to_false(passable) * 0.05
+    free = np.flatnonzero(passable)
+    sources, targets = rng.choice(free, 2, replace=False), rng.choice(free, 3, replace=False)
+    window = np.array([0, 0, *passable.shape])
+    cells = widest_cell_path(passable, distance, 0.05, sources, targets, window)
+    floor, length = _widest_then_shortest(passable, distance, sources, targets)
+    if floor is None:
+        assert cells.size == 0
+        return
+    rows, cols = np.divmod(cells, width)
+    assert cells[0] in sources and cells[-1] in targets and passable.flat[cells].all()
+    assert np.all(np.maximum(np.abs(np.diff(rows)), np.abs(np.diff(cols))) == 1)
+    assert distance.flat[cells].min() == floor
+    assert np.hypot(np.diff(rows), np.diff(cols)).sum() == pytest.approx(length)
 
 
 # -- convergence and edge paths -------------------------------------------------------

@@ -226,6 +226,49 @@ def border_cells(labels):
     return cells, others
 
 
+@njit(cache=True, nogil=True)
+def touching_cells(labels):
+    """Every pair of 8-neighbour cells with different labels (both >= 0).
+
+    Each pair is listed once, from its first cell in raster order to the
+    neighbour right of it, below it, below right or below left.
+
+    Returns
+    -------
+    first, second : ndarray of int64
+        Flat indices of the two cells.
+    diagonal : ndarray of bool
+        Whether they are diagonal neighbours.
+    """
+    height, width = labels.shape
+    count = 0
+    for phase in range(2):
+        if phase == 1:
+            first = np.empty(count, dtype=np.int64)
+            second = np.empty(count, dtype=np.int64)
+            diagonal = np.empty(count, dtype=np.bool_)
+            count = 0
+        for r in range(height):
+            for c in range(width):
+                a = labels[r, c]
+                if a < 0:
+                    continue
+                for k in range(4):
+                    rr = r + (0 if k == 0 else 1)
+                    cc = c + (1 if k == 0 or k == 2 else (0 if k == 1 else -1))
+                    if rr >= height or cc < 0 or cc >= width:
+                        continue
+                    b = labels[rr, cc]
+                    if b < 0 or b == a:
+                        continue
+                    if phase == 1:
+                        first[count] = r * width + c
+                        second[count] = rr * width + cc
+                        diagonal[count] = k >= 2
+                    count += 1
+    return first, second, diagonal
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
     """Largest distance within ``max_steps`` cells of each border, on each of its sides.

@@ -578,23 +578,153 @@ def shortest_cell_path(passable, sources, targets, window):
         Flat cells of a shortest path from a source to a target; empty if
         there is none inside the window.
     """
-    return _cell_search(passable, np.zeros(passable.shape), sources, targets, window, False)
+    return _cell_search(passable, passable, 0.0, sources, targets, window, -1)
 
 
 @njit(cache=True, nogil=True)
-def widest_cell_path(passable, distance, sources, targets, window):
+def widest_cell_path(passable, distance, resolution, sources, targets, window):
     """Like :func:`shortest_cell_path`, but the path of highest bottleneck clearance
-    (its least ``distance``), the shorter one among equal bottlenecks."""
-    return _cell_search(passable, distance, sources, targets, window, True)
+    (its least ``distance``), and the shortest of those.
+
+    Two searches: a flood from the sources by decreasing clearance finds the
+    best bottleneck, then A* finds the shortest path over the cells at least
+    that clear. Only the flood visits the cells clearer than the bottleneck,
+    and it does so in a bucket queue, once each.
+
+    ``distance`` must be a distance transform in metres (each value the
+    square root of a whole number of squared cells, times ``resolution``):
+    its squared cells index the buckets.
+    """
+    cap = _end_clearance(passable, distance, sources, targets, window)
+    if cap < 0.0:
+        return np.empty(0, dtype=np.int64)
+    # No path is clearer than its two ends. Where one as clear as the lower
+    # end runs nearly straight, A* over the cells that clear finds it in a
+    # few steps, while the flood would cover every cell that clear first.
+    quick = _cell_search(passable, distance, cap, sources, targets, window, _QUICK_STEPS)
+    if quick.shape[0] > 0:
+        return quick
+    floor = _best_bottleneck(passable, distance, resolution, sources, targets, window, cap)
+    if floor < 0.0:
+        return np.empty(0, dtype=np.int64)
+    return _cell_search(passable, distance, floor, sources, targets, window, -1)
+
+
+#: Cells the first, quick search of :func:`widest_cell_path` may settle before the flood.
+_QUICK_STEPS = 256
 
 
 @njit(cache=True, nogil=True)
-def _cell_search(passable, distance, sources, targets, window, widest):
+def _end_clearance(passable, distance, sources, targets, window):
+    # The lower of the clearest source and the clearest target inside the
+    # window (-1 if either has none): the bound on any path's bottleneck.
+    width = passable.shape[1]
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
+    tops = np.full(2, -1.0)
+    for side in range(2):
+        cells = sources if side == 0 else targets
+        for k in range(cells.shape[0]):
+            r = cells[k] // width
+            c = cells[k] - r * width
+            if r0 <= r < r1 and c0 <= c < c1:
+                tops[side] = max(tops[side], distance[r, c])
+    return min(tops[0], tops[1])
+
+
+@njit(cache=True, nogil=True)
+def _window_of(shape, window):
+    height, width = shape
+    return max(window[0], 0), max(window[1], 0), min(window[2], height), min(window[3], width)
+
+
+@njit(cache=True, nogil=True)
+def _best_bottleneck(passable, distance, resolution, sources, targets, window, cap):
+    # The highest least clearance of a path from a source to a target inside
+    # the window, -1 if none: a flood from the sources by decreasing clearance,
+    # capped at ``cap`` (no path is clearer than its ends).
+    width = passable.shape[1]
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
+    wh = r1 - r0
+    ww = c1 - c0
+    n = wh * ww
+    is_target = np.zeros(n, dtype=np.bool_)
+    for t in range(targets.shape[0]):
+        tr = targets[t] // width
+        tc = targets[t] - tr * width
+        if r0 <= tr < r1 and c0 <= tc < c1:
+            is_target[(tr - r0) * ww + (tc - c0)] = True
+    scale = 1.0 / (resolution * resolution)
+    top_level = int(cap * cap * scale + 0.5)
+    # Buckets by squared clearance in cells, as linked lists of entries.
+    head = np.full(top_level + 1, -1, dtype=np.int64)
+    entry_cell = np.empty(n + sources.shape[0], dtype=np.int64)
+    entry_next = np.empty(n + sources.shape[0], dtype=np.int64)
+    n_entries = 0
+    best = np.full(n, -1.0)
+    done = np.zeros(n, dtype=np.bool_)
+    for k in range(sources.shape[0]):
+        sr = sources[k] // width
+        sc = sources[k] - sr * width
+        if r0 <= sr < r1 and c0 <= sc < c1:
+            local = (sr - r0) * ww + (sc - c0)
+            value = min(distance[sr, sc], cap)
+            if value > best[local]:
+                best[local] = value
+                level = int(value * value * scale + 0.5)
+                entry_cell[n_entries] = local
+                entry_next[n_entries] = head[level]
+                head[level] = n_entries
+                n_entries += 1
+    level = top_level
+    while level >= 0:
+        e = head[level]
+        if e < 0:
+            level -= 1
+            continue
+        head[level] = entry_next[e]
+        i = entry_cell[e]
+        if done[i]:
+            continue
+        done[i] = True
+        if is_target[i]:
+            return best[i]
+        lr = i // ww
+        lc = i - lr * ww
+        for k in range(8):
+            rr = lr + _NEIGHBOUR_ROWS[k]
+            cc = lc + _NEIGHBOUR_COLS[k]
+            if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
+                continue
+            j = rr * ww + cc
+            if done[j]:
+                continue
+            value = min(best[i], distance[rr + r0, cc + c0])
+            if value > best[j]:
+                best[j] = value
+                if n_entries == entry_cell.shape[0]:
+                    entry_cell = _grown(entry_cell)
+                    entry_next = _grown(entry_next)
+                entry_cell[n_entries] = j
+                entry_next[n_entries] = head[int(value * value * scale + 0.5)]
+                head[int(value * value * scale + 0.5)] = n_entries
+                n_entries += 1
+    return -1.0
+
+
+@njit(cache=True, nogil=True)
+def _grown(values):
+    out = np.empty(2 * values.shape[0], dtype=values.dtype)
+    out[:values.shape[0]] = values
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _cell_search(passable, distance, floor, sources, targets, window, max_steps):
+    # A* over the passable cells of the window whose ``distance`` is at least
+    # ``floor``; ties by length, then by cell. Empty where none is found in
+    # ``max_steps`` settled cells (unbounded below 0).
     height, width = passable.shape
-    r0 = max(window[0], 0)
-    c0 = max(window[1], 0)
-    r1 = min(window[2], height)
-    c1 = min(window[3], width)
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
     wh = r1 - r0
     ww = c1 - c0
     empty = np.empty(0, dtype=np.int64)
@@ -602,7 +732,6 @@ def _cell_search(passable, distance, sources, targets, window, widest):
         return empty
     n = wh * ww
     cost = np.full(n, np.inf)
-    lowest = np.full(n, -1.0)
     parent = np.full(n, -1, dtype=np.int64)
     done = np.zeros(n, dtype=np.bool_)
     is_target = np.zeros(n, dtype=np.bool_)
@@ -619,27 +748,26 @@ def _cell_search(passable, distance, sources, targets, window, widest):
             n_targets += 1
     if n_targets == 0:
         return empty
-    # Keys: (-bottleneck, estimated length, length, cell); the bottleneck
-    # term is 0 for the plain shortest path.
-    heap = [(0.0, 0.0, 0.0, np.int64(0))]
+    # Keys: (estimated length, length, cell).
+    heap = [(0.0, 0.0, np.int64(0))]
     heap.pop()
     for s in range(sources.shape[0]):
         sr = sources[s] // width
         sc = sources[s] - sr * width
-        if r0 <= sr < r1 and c0 <= sc < c1:
+        if r0 <= sr < r1 and c0 <= sc < c1 and distance[sr, sc] >= floor:
             local = (sr - r0) * ww + (sc - c0)
             if cost[local] > 0.0:
                 cost[local] = 0.0
-                lowest[local] = distance[sr, sc]
-                heapq.heappush(heap, (-lowest[local] if widest else 0.0,
-                                      _octile_to(sr, sc, target_rows, target_cols, n_targets),
+                heapq.heappush(heap, (_octile_to(sr, sc, target_rows, target_cols, n_targets),
                                       0.0, np.int64(local)))
     found = -1
-    while len(heap) > 0:
-        _, _, g, i = heapq.heappop(heap)
+    steps = 0
+    while len(heap) > 0 and steps != max_steps:
+        _, g, i = heapq.heappop(heap)
         if done[i]:
             continue
         done[i] = True
+        steps += 1
         if is_target[i]:
             found = i
             break
@@ -650,20 +778,17 @@ def _cell_search(passable, distance, sources, targets, window, widest):
             cc = lc + _NEIGHBOUR_COLS[k]
             if rr < 0 or rr >= wh or cc < 0 or cc >= ww:
                 continue
-            if not passable[rr + r0, cc + c0]:
+            if not passable[rr + r0, cc + c0] or distance[rr + r0, cc + c0] < floor:
                 continue
             j = rr * ww + cc
             if done[j]:
                 continue
             ng = g + _NEIGHBOUR_COSTS[k]
-            nb = min(lowest[i], distance[rr + r0, cc + c0]) if widest else 0.0
-            if (widest and (nb > lowest[j] or (nb == lowest[j] and ng < cost[j]))) or \
-                    (not widest and ng < cost[j]):
+            if ng < cost[j]:
                 cost[j] = ng
-                lowest[j] = nb
                 parent[j] = i
                 h = _octile_to(rr + r0, cc + c0, target_rows, target_cols, n_targets)
-                heapq.heappush(heap, (-nb if widest else 0.0, ng + h, ng, np.int64(j)))
+                heapq.heappush(heap, (ng + h, ng, np.int64(j)))
     if found < 0:
         return empty
     count = 1
