@@ -6,10 +6,12 @@ one, never half of one. The graph and path files come from the modules below
 this one, :mod:`segmap.graph` and :mod:`segmap.paths`; the images are
 encoded here."""
 
+import collections
 import io
 import json
 import os
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -304,29 +306,63 @@ def _is_plain(value):
 def render_outputs(segmentation, include_timings=True):
     """Every output file of a segmentation, as ``{file name: bytes}``, in writing order.
 
-    The images and routing.npz are encoded on a second thread while this one
-    builds the planner, the graph and the outlines: Pillow and zlib let go of
-    the interpreter while they compress, so on a machine with a free core
-    most of their time is hidden. Each file is computed on its own, so the
-    bytes are the same either way.
+    The files that need no planner (the images, routing.npz and
+    regions.geojson) are made by a second thread, taken in that order, while
+    this one builds the planner, the graph and paths.json; this thread then
+    takes what is left from the other end. Pillow, zlib and the kernels let
+    go of the interpreter while they work, so on a machine with a free core
+    most of the shorter side is hidden, whichever side that is on a given
+    map. Each file is computed on its own, so the bytes are the same either
+    way.
     """
-    from concurrent.futures import ThreadPoolExecutor
+    side_files = collections.deque([_images, _routing, _geojson])
+    made, failed = {}, []
 
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        images = pool.submit(_images, segmentation)
-        routing = pool.submit(routing_npz_bytes, segmentation)
-        geojson = pool.submit(geojson_bytes, segmentation)
+    def make(take):
+        while True:
+            try:
+                job = take()
+            except IndexError:
+                return
+            try:
+                made.update(job(segmentation))
+            except BaseException as error:  # re-raised on the calling thread
+                failed.append(error)
+                side_files.clear()
+                return
+
+    helper = threading.Thread(target=make, args=(side_files.popleft,), daemon=True)
+    helper.start()
+    try:
         # The graph, the edge paths and what `segmap path --segmentation`
         # reloads all come from one planner, built once here.
         planner = Planner.from_segmentation(segmentation)
         graphml = graphml_bytes(topological_graph(segmentation, planner))
         paths = paths_json_bytes(segmentation, planner)
-        files = {**images.result(), "graph.graphml": graphml, "regions.geojson": geojson.result(),
-                 "paths.json": paths, "routing.npz": routing.result()}
+        make(side_files.pop)
+    except BaseException:
+        side_files.clear()
+        raise
+    finally:
+        helper.join()
+    if failed:
+        raise failed[0]
+    files = {"labels.png": made["labels.png"], "regions.png": made["regions.png"],
+             "overlay.png": made["overlay.png"], "graph.graphml": graphml,
+             "regions.geojson": made["regions.geojson"], "paths.json": paths,
+             "routing.npz": made["routing.npz"]}
     # Written last, so its presence means the folder is complete.
     record = segmentation_record(segmentation, include_timings)
     files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
     return files
+
+
+def _routing(segmentation):
+    return {"routing.npz": routing_npz_bytes(segmentation)}
+
+
+def _geojson(segmentation):
+    return {"regions.geojson": geojson_bytes(segmentation)}
 
 
 def _images(segmentation):
