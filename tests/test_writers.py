@@ -124,3 +124,22 @@ def test_graphml_is_what_networkx_writes_with_pythons_xml_writer():
 def test_region_graphml_refuses_types_graphml_lacks():
     with pytest.raises(nx.NetworkXError, match="does not support"):
         region_graphml_bytes({"frame_id": ["map"]}, [], [])
+
+
+# -- all files of a segmentation -----------------------------------------------------
+@pytest.mark.parametrize("failing", ["labels_png", "routing_npz_bytes", "geojson_bytes",
+                                     "graphml_bytes"])
+def test_render_outputs_raises_what_either_thread_raises(failing, monkeypatch):
+    from segmap import writers
+
+    segmentation = segment(load_map(REPO / "maps" / "office.yaml"))
+    files = writers.render_outputs(segmentation, include_timings=False)
+    assert list(files) == ["labels.png", "regions.png", "overlay.png", "graph.graphml",
+                           "regions.geojson", "paths.json", "routing.npz", "segmentation.json"]
+
+    def broken(*args, **kwargs):
+        raise OSError(f"{failing} failed")
+
+    monkeypatch.setattr(writers, failing, broken)
+    with pytest.raises(OSError, match=f"{failing} failed"):
+        writers.render_outputs(segmentation, include_timings=False)
