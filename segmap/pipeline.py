@@ -12,6 +12,7 @@ import numba
 import numpy as np
 
 from .api import segment
+from .clearance import known_part
 from .errors import SegmapError
 from .io import load_map, map_files
 from .kernels.labels import distance_to_false
@@ -61,7 +62,9 @@ def segment_map(map_path, folder, params, load_options=None, include_timings=Tru
     """
     start = time.perf_counter()
     grid = load_map(map_path, **(load_options or {}))
-    with nullcontext() if cores is None else cores.for_map(grid):
+    # A small building on a mapper's wide unknown canvas costs what the
+    # building does (segment() works on the known part), so that sets the cores.
+    with nullcontext() if cores is None else cores.for_map(known_part(grid, params).cells.size):
         segmentation = segment(grid, params)
     write_segmentation(segmentation, folder, include_timings=include_timings)
     return {"input": str(map_path), "output": str(folder), "regions": segmentation.n_regions,
@@ -188,10 +191,11 @@ class CoreBudget:
         self._changed = threading.Condition()
 
     @contextmanager
-    def for_map(self, grid):
-        """Hold one core for a map of at most :data:`SHARED_CORE_CELLS` cells, every core for a
-        larger one, and run this thread's parallel kernels on them meanwhile."""
-        count = 1 if grid.cells.size <= SHARED_CORE_CELLS else self.cores
+    def for_map(self, cells):
+        """Hold one core for a map of at most :data:`SHARED_CORE_CELLS` cells (the cells
+        ``segment()`` works on), every core for a larger one, and run this thread's parallel
+        kernels on them meanwhile."""
+        count = 1 if cells <= SHARED_CORE_CELLS else self.cores
         ticket = object()
         with self._changed:
             self._waiting.append(ticket)

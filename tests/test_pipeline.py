@@ -2,9 +2,9 @@
 
 import threading
 import time
-from types import SimpleNamespace
 
 import numba
+import numpy as np
 import pytest
 
 from segmap.errors import SegmapError
@@ -43,10 +43,6 @@ def test_side_by_side_gives_the_outputs_of_one_map_at_a_time(tmp_path):
         assert next(r[2] for r in results if r[0] == path)["regions"] == summary["regions"]
 
 
-def _grid(cells):
-    return SimpleNamespace(cells=SimpleNamespace(size=cells))
-
-
 def test_core_budget_gives_a_large_map_every_core_and_serves_in_turn():
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba may use one thread here")
@@ -56,7 +52,7 @@ def test_core_budget_gives_a_large_map_every_core_and_serves_in_turn():
     release_small = threading.Event()
 
     def small(name, hold=None):
-        with budget.for_map(_grid(SHARED_CORE_CELLS)):
+        with budget.for_map(SHARED_CORE_CELLS):
             granted.append(name)
             threads_seen[name] = numba.get_num_threads()
             if hold is not None:
@@ -64,7 +60,7 @@ def test_core_budget_gives_a_large_map_every_core_and_serves_in_turn():
                 hold.wait(5)
 
     def large(name):
-        with budget.for_map(_grid(SHARED_CORE_CELLS + 1)):
+        with budget.for_map(SHARED_CORE_CELLS + 1):
             granted.append(name)
             threads_seen[name] = numba.get_num_threads()
 
@@ -95,3 +91,32 @@ def test_a_yaml_naming_an_unusable_image_path_is_reported_in_its_place(tmp_path)
     results = list(segment_maps(jobs, Params(), include_timings=False))
     assert isinstance(results[0][2], SegmapError) and "long.yaml" in str(results[0][2])
     assert results[1][2]["regions"] > 0
+
+
+def test_core_budget_sizes_a_map_by_the_part_segment_works_on(tmp_path):
+    # A small office on a 9 Mpx unknown canvas takes one core, not all.
+    from PIL import Image
+
+    from segmap.grid import FREE, OCCUPIED, UNKNOWN
+    from synthetic import office
+
+    canvas = np.full((3000, 3000), UNKNOWN, dtype=np.uint8)
+    room = office().cells
+    canvas[1000:1000 + room.shape[0], 1200:1200 + room.shape[1]] = room
+    assert canvas.size > SHARED_CORE_CELLS
+    grey = np.select([canvas == FREE, canvas == OCCUPIED], [254, 0], 205).astype(np.uint8)
+    Image.fromarray(grey).save(tmp_path / "canvas.pgm")
+    (tmp_path / "canvas.yaml").write_text("image: canvas.pgm\nresolution: 0.05\n"
+                                          "origin: [0, 0, 0]\nnegate: 0\n"
+                                          "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+
+    class Recording(CoreBudget):
+        asked = []
+
+        def for_map(self, cells):
+            self.asked.append(cells)
+            return super().for_map(cells)
+
+    segment_map(tmp_path / "canvas.yaml", tmp_path / "out", Params(), include_timings=False,
+                cores=Recording(2))
+    assert len(Recording.asked) == 1 and Recording.asked[0] < room.size * 1.1
