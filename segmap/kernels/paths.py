@@ -431,29 +431,35 @@ def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance,
     height, width = passable.shape
     n = height * width
     flat_distance = distance.ravel()
+    # A working cell's seed basin: its own where it has a chain and the basin is live.
+    seed_basin = np.full(basin_of_cell.shape[0], -1, dtype=np.int64)
+    for w in range(basin_of_cell.shape[0]):
+        b = basin_of_cell[w]
+        if b >= 0 and steps[w] >= 0 and alive[b]:
+            seed_basin[w] = b
+    # One pass over the map; the open cells' arrays are sized for every cell, and
+    # only the pages the open cells reach are ever touched.
     basin = np.empty(n, dtype=np.int32)
+    slot = np.empty(n, dtype=np.int32)
+    all_cells = np.empty(n, dtype=np.int64)
+    all_labels = np.empty(n, dtype=np.int32)
     n_open = 0
     for r in range(height):
         base = (r // factor) * working_width
         for c in range(width):
+            i = r * width + c
             b = basin_labels[r, c]
-            w = base + c // factor
-            is_seed = passable[r, c] and b >= 0 and alive[b] and steps[w] >= 0 \
-                and basin_of_cell[w] == b
-            basin[r * width + c] = b if is_seed else -1
-            n_open += passable[r, c] and not is_seed
-    slot = np.full(n, -1, dtype=np.int32)
-    cells = np.empty(n_open, dtype=np.int64)
-    labels = np.empty(n_open, dtype=np.int32)
-    k = 0
-    for r in range(height):
-        for c in range(width):
-            if passable[r, c] and basin[r * width + c] < 0:
-                b = basin_labels[r, c]
-                slot[r * width + c] = k
-                cells[k] = r * width + c
-                labels[k] = b if b >= 0 and alive[b] else -1
-                k += 1
+            free = passable[r, c]
+            is_seed = free and b >= 0 and seed_basin[base + c // factor] == b
+            basin[i] = b if is_seed else -1
+            slot[i] = -1
+            if free and not is_seed:
+                slot[i] = n_open
+                all_cells[n_open] = i
+                all_labels[n_open] = b if b >= 0 and alive[b] else -1
+                n_open += 1
+    cells = all_cells[:n_open].copy()
+    labels = all_labels[:n_open].copy()
     parent = np.full(n_open, -1, dtype=np.int64)
     root = np.full(n_open, -1, dtype=np.int64)
     length = np.full(n_open, np.inf)
