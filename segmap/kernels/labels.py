@@ -242,6 +242,7 @@ def touching_cells(labels):
     """
     height, width = labels.shape
     count = 0
+    # The four neighbours by cases: offsets computed from k cost half as much again.
     for phase in range(2):
         if phase == 1:
             first = np.empty(count, dtype=np.int64)
@@ -249,21 +250,29 @@ def touching_cells(labels):
             diagonal = np.empty(count, dtype=np.bool_)
             count = 0
         for r in range(height):
+            below = r + 1 < height
             for c in range(width):
                 a = labels[r, c]
                 if a < 0:
                     continue
+                i = r * width + c
                 for k in range(4):
-                    rr = r + (0 if k == 0 else 1)
-                    cc = c + (1 if k == 0 or k == 2 else (0 if k == 1 else -1))
-                    if rr >= height or cc < 0 or cc >= width:
+                    if k == 0:
+                        ok, j, rr, cc = c + 1 < width, i + 1, r, c + 1
+                    elif k == 1:
+                        ok, j, rr, cc = below, i + width, r + 1, c
+                    elif k == 2:
+                        ok, j, rr, cc = below and c + 1 < width, i + width + 1, r + 1, c + 1
+                    else:
+                        ok, j, rr, cc = below and c > 0, i + width - 1, r + 1, c - 1
+                    if not ok:
                         continue
                     b = labels[rr, cc]
                     if b < 0 or b == a:
                         continue
                     if phase == 1:
-                        first[count] = r * width + c
-                        second[count] = rr * width + cc
+                        first[count] = i
+                        second[count] = j
                         diagonal[count] = k >= 2
                     count += 1
     return first, second, diagonal
