@@ -53,10 +53,9 @@ from .errors import SegmapError
 from .grid import FREE, OCCUPIED
 from .io import image_origin
 from .kernels.labels import components
-from .kernels.paths import (chain_measures, chain_of, descent_field, drop_collinear,
-                            follow_descent, point_clearances, point_components,
-                            polyline_clearances, pull_keeping_clearance, shared_tail,
-                            widest_cell_path)
+from .kernels.paths import (ascent_of, chain_measures, descent_field, drop_collinear,
+                            point_clearances, point_components, polyline_clearances,
+                            pull_keeping_clearance, shared_tail, widest_cell_path)
 
 COSTS = ("length", "clearance")
 #: Decimals kept on every metric value of the graph and path files (micrometres).
@@ -385,21 +384,11 @@ class Planner:
         ascent = self._ascents.get(cell)
         if ascent is not None:
             return ascent
-        width = self.grid.shape[1]
-        cells = follow_descent(self.descent_slot, self.descent_parent, cell)
-        rows, cols = np.divmod(cells, width)
-        chain = chain_of(self.next_cell, self.steps, int(self._working_of(cells[-1:])[0]))
-        # The descent, pulled taut up to the first pose of the chain (or, when
-        # that working cell has no pose, up to its last cell).
-        head_r = np.append(rows.astype(np.float64), self.pose_rows[chain[0]])
-        head_c = np.append(cols.astype(np.float64), self.pose_cols[chain[0]])
-        posed = head_r.shape[0] if not np.isnan(head_r[-1]) else head_r.shape[0] - 1
-        if posed > 2:
-            keep_points = pull_keeping_clearance(self.passable, self.distance_m,
-                                                 head_r[:posed], head_c[:posed])
-            keep_points = np.append(keep_points, np.arange(posed, head_r.shape[0]))
-            head_r, head_c = head_r[keep_points], head_c[keep_points]
-        ascent = _Ascent(head_r[:-1], head_c[:-1], chain, cell if keep else None)
+        head_r, head_c, chain = ascent_of(
+            self.descent_slot, self.descent_parent, self.next_cell, self.steps, self.pose_rows,
+            self.pose_cols, self.passable, self.distance_m, self.factor, self.working_shape[1],
+            int(cell))
+        ascent = _Ascent(head_r, head_c, chain, cell if keep else None)
         if keep:
             self._ascents[cell] = ascent
         return ascent

@@ -567,6 +567,49 @@ def follow_descent(slot, parent, start):
 
 
 @njit(cache=True, nogil=True)
+def ascent_of(slot, parent, next_cell, steps, pose_rows, pose_cols, passable, distance, factor,
+              working_width, cell):
+    """A labelled map cell's ascent: its descent to the seeds, then its convergence chain.
+
+    Returns
+    -------
+    head_rows, head_cols : ndarray of float64
+        The descent's cells (``cell`` first) pulled taut, without lowering
+        their clearance, up to the chain's first pose (or, when that working
+        cell has no pose, up to the descent's last cell); the pose itself is
+        not included.
+    chain : ndarray of int64
+        Working cells from the descent's last cell's working cell to its mode.
+    """
+    width = passable.shape[1]
+    cells = follow_descent(slot, parent, cell)
+    last = cells[cells.shape[0] - 1]
+    last_r = last // width
+    chain = chain_of(next_cell, steps, (last_r // factor) * working_width
+                     + (last - last_r * width) // factor)
+    n = cells.shape[0]
+    rows = np.empty(n + 1)
+    cols = np.empty(n + 1)
+    for k in range(n):
+        r = cells[k] // width
+        rows[k] = r
+        cols[k] = cells[k] - r * width
+    rows[n] = pose_rows[chain[0]]
+    cols[n] = pose_cols[chain[0]]
+    posed = n + 1 if not np.isnan(rows[n]) else n
+    if posed <= 2:
+        return rows[:n].copy(), cols[:n].copy(), chain
+    keep = _pull(passable, distance, rows[:posed], cols[:posed], True)
+    count = keep.shape[0] - 1 if posed == n + 1 else keep.shape[0]
+    head_rows = np.empty(count)
+    head_cols = np.empty(count)
+    for k in range(count):
+        head_rows[k] = rows[keep[k]]
+        head_cols[k] = cols[keep[k]]
+    return head_rows, head_cols, chain
+
+
+@njit(cache=True, nogil=True)
 def shortest_cell_path(passable, sources, targets, window):
     """A* over 8-neighbour passable cells from any source cell to any target cell.
 
