@@ -61,7 +61,7 @@ COSTS = ("length", "clearance")
 #: Decimals kept on every metric value of the graph and path files (micrometres).
 DECIMALS = 6
 ROUTING_FILE = "routing.npz"
-ROUTING_FORMAT = 2
+ROUTING_FORMAT = 3
 #: Cells around a segment that a repair searches first; the margin doubles
 #: until the search finds a path.
 REPAIR_MARGIN = 24
@@ -231,7 +231,8 @@ class Planner:
         return cls(grid, passable, distance_to_obstacles_m(passable, grid.resolution),
                    arrays["basin_labels"], arrays["region_of_basin"], arrays["representative"],
                    arrays["centres"],
-                   int(arrays["factor"]), tuple(arrays["working_shape"]), arrays["next_cell"],
+                   int(arrays["factor"]), tuple(arrays["working_shape"]),
+                   _next_cell(arrays["next_step"], arrays["no_next"]),
                    arrays["steps"], arrays["basin_of_cell"], arrays["basin_mode"])
 
     def _prepare(self):
@@ -916,7 +917,10 @@ def routing_npz_bytes(segmentation):
         "region_of_basin": _compact(segmentation.region_of_basin),
         "representative": representative_basins(segmentation),
         "centres": region_centres(segmentation),
-        "next_cell": _compact(ms.next_cell),
+        # A successor is a step of a few working cells away: stored as that
+        # step, it fits in 16 bits and deflates in a quarter of the time.
+        "next_step": _compact(_next_step(ms.next_cell)),
+        "no_next": _compact(np.minimum(ms.next_cell, 0)),
         "steps": _compact(ms.steps),
         "basin_of_cell": _compact(ms.basin_of_cell),
         "basin_mode": np.asarray(ms.basin_mode, dtype=np.int64),
@@ -931,6 +935,18 @@ def routing_npz_bytes(segmentation):
             info.external_attr = 0o644 << 16
             archive.writestr(info, member.getvalue(), compresslevel=1)
     return buffer.getvalue()
+
+
+def _next_step(next_cell):
+    # Each working cell's successor as an offset from it (0 where it has none).
+    next_cell = np.asarray(next_cell, dtype=np.int64)
+    return np.where(next_cell >= 0, next_cell - np.arange(next_cell.shape[0]), 0)
+
+
+def _next_cell(next_step, no_next):
+    # The inverse of _next_step, with the negative marks of the cells without a successor.
+    step = np.asarray(next_step, dtype=np.int64)
+    return np.where(no_next < 0, no_next, step + np.arange(step.shape[0])).astype(np.int32)
 
 
 def _compact(values):

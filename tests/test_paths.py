@@ -375,6 +375,8 @@ def test_planner_from_folder_gives_the_same_routes(office_case, tmp_path):
     segmentation, planner = office_case
     write_segmentation(segmentation, tmp_path)
     again = Planner.from_folder(tmp_path, segmentation.grid)
+    # routing.npz keeps each successor as a step from its cell, and the cells without one.
+    assert np.array_equal(again.next_cell, planner.next_cell) and (planner.next_cell < 0).any()
     for start, goal in zip(*[iter(random_free_points(segmentation, planner, 10, seed=5))] * 2):
         a, b = planner.route(start, goal), again.route(start, goal)
         assert np.array_equal(a.poses, b.poses) and a.regions == b.regions
