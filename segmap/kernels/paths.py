@@ -753,9 +753,10 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
                 if n_entries == entry_cell.shape[0]:
                     entry_cell = _grown(entry_cell)
                     entry_next = _grown(entry_next)
+                bucket = int(value * value * scale + 0.5)
                 entry_cell[n_entries] = j
-                entry_next[n_entries] = head[int(value * value * scale + 0.5)]
-                head[int(value * value * scale + 0.5)] = n_entries
+                entry_next[n_entries] = head[bucket]
+                head[bucket] = n_entries
                 n_entries += 1
     return -1.0
 
