@@ -165,6 +165,10 @@ def test_widest_cell_path_is_the_widest_then_the_shortest(seed):
     sources, targets = rng.choice(free, 2, replace=False), rng.choice(free, 3, replace=False)
     window = np.array([0, 0, *passable.shape])
     cells = widest_cell_path(passable, distance, 0.05, sources, targets, window)
+    # Told of a far finer resolution, its flood has more buckets than cells and
+    # takes a heap instead: the same path.
+    assert np.array_equal(widest_cell_path(passable, distance, 1e-4, sources, targets, window),
+                          cells)
     floor, length = _widest_then_shortest(passable, distance, sources, targets)
     if floor is None:
         assert cells.size == 0

@@ -704,6 +704,10 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
             is_target[(tr - r0) * ww + (tc - c0)] = True
     scale = 1.0 / (resolution * resolution)
     top_level = int(cap * cap * scale + 0.5)
+    if top_level > 4 * n + 64:
+        # Ends far clearer than the window is wide (open space at a fine
+        # resolution): more buckets than cells, so a heap instead.
+        return _heap_bottleneck(passable, distance, sources, window, cap, is_target)
     # Buckets by squared clearance in cells, as linked lists of entries.
     head = np.full(top_level + 1, -1, dtype=np.int64)
     entry_cell = np.empty(n + sources.shape[0], dtype=np.int64)
@@ -758,6 +762,50 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
                 entry_next[n_entries] = head[bucket]
                 head[bucket] = n_entries
                 n_entries += 1
+    return -1.0
+
+
+@njit(cache=True, nogil=True)
+def _heap_bottleneck(passable, distance, sources, window, cap, is_target):
+    # _best_bottleneck's flood with a heap for its queue: the same bottleneck.
+    width = passable.shape[1]
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
+    wh = r1 - r0
+    ww = c1 - c0
+    best = np.full(wh * ww, -1.0)
+    done = np.zeros(wh * ww, dtype=np.bool_)
+    heap = [(0.0, np.int64(0))]
+    heap.pop()
+    for k in range(sources.shape[0]):
+        sr = sources[k] // width
+        sc = sources[k] - sr * width
+        if r0 <= sr < r1 and c0 <= sc < c1:
+            local = (sr - r0) * ww + (sc - c0)
+            value = min(distance[sr, sc], cap)
+            if value > best[local]:
+                best[local] = value
+                heapq.heappush(heap, (-value, np.int64(local)))
+    while len(heap) > 0:
+        _, i = heapq.heappop(heap)
+        if done[i]:
+            continue
+        done[i] = True
+        if is_target[i]:
+            return best[i]
+        lr = i // ww
+        lc = i - lr * ww
+        for k in range(8):
+            rr = lr + _NEIGHBOUR_ROWS[k]
+            cc = lc + _NEIGHBOUR_COLS[k]
+            if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
+                continue
+            j = rr * ww + cc
+            if done[j]:
+                continue
+            value = min(best[i], distance[rr + r0, cc + c0])
+            if value > best[j]:
+                best[j] = value
+                heapq.heappush(heap, (-value, np.int64(j)))
     return -1.0
 
 
