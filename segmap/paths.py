@@ -40,6 +40,7 @@ the stretch it replaces. Neither changes the regions a route visits.
 
 import hashlib
 import io
+import math
 import json
 import zipfile
 from dataclasses import dataclass
@@ -560,15 +561,15 @@ class Planner:
         return cells
 
     def _cells_holding(self, r, c):
+        # The passable cells whose closed squares hold the point (one to four),
+        # row by row; plain arithmetic, since a repair asks this of both ends.
         height, width = self.grid.shape
-        rows = np.unique([int(np.floor(r + 0.5)), int(np.ceil(r - 0.5))])
-        cols = np.unique([int(np.floor(c + 0.5)), int(np.ceil(c - 0.5))])
-        rr, cc = np.meshgrid(rows, cols, indexing="ij")
-        rr, cc = rr.ravel(), cc.ravel()
-        inside = (rr >= 0) & (rr < height) & (cc >= 0) & (cc < width)
-        rr, cc = rr[inside], cc[inside]
-        ok = self.passable[rr, cc]
-        return (rr[ok] * width + cc[ok]).astype(np.int64)
+        r, c = float(r), float(c)
+        rows = sorted({math.floor(r + 0.5), math.ceil(r - 0.5)})
+        cols = sorted({math.floor(c + 0.5), math.ceil(c - 0.5)})
+        cells = [row * width + col for row in rows for col in cols
+                 if 0 <= row < height and 0 <= col < width and self.passable[row, col]]
+        return np.array(cells, dtype=np.int64)
 
     def _component_of_cell(self, cell):
         return int(self.component.ravel()[cell])
