@@ -5,7 +5,8 @@ On the shared benchmark maps (bare images, ``--resolution 0.05
 
 * outputs: per map the warm ``segment()`` time, the time of all output files
   (``writers.render_outputs``) and its ratio (target: <= 0.5), with the
-  share of each file;
+  share of each file; then the same on the real deployments of
+  ../shared/datasets/real_maps;
 * ``segmap segment`` over the ten maps in one process, process start
   included: seconds per map (best of 3; target <= 0.3 s);
 * libraries against hand-written code (issue 13, item 6): a hand-written
@@ -36,11 +37,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark" / "maps"
+REAL_MAPS = ROOT.parent / "shared" / "datasets" / "real_maps"
 CONFIG = ROOT / "configs" / "default.yaml"
 sys.path.insert(0, str(ROOT))
 
 from segmap import writers  # noqa: E402
 from segmap.api import segment  # noqa: E402
+from segmap.errors import SegmapError  # noqa: E402
 from segmap.grid import UNKNOWN  # noqa: E402
 from segmap.io import load_map  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
@@ -240,6 +243,22 @@ def main():
               + " ".join(f"{spent.get(p, 0.0):>11.3f}" for p in parts))
     print(f"all outputs / segment(): {out_total / seg_total:.2f} over the maps, "
           f"median {statistics.median(ratios):.2f}, worst {max(ratios):.2f} (target <= 0.5)")
+    real = sorted(REAL_MAPS.glob("*/*.yaml")) if REAL_MAPS.is_dir() else []
+    if real:
+        print(f"\nThe same on the real deployments ({REAL_MAPS.name}/, their own map.yaml)")
+        for path in real:
+            try:
+                grid = load_map(path)
+            except SegmapError as error:
+                print(f"  {path.parent.name}: not measured ({error})")
+                continue
+            segment(grid, params)  # the first run of a large map pays for its memory
+            seg_time, segmentation = best_of(args.repeats, lambda: segment(grid, params))
+            out_time, spent = min((file_times(segmentation) for _ in range(args.repeats)),
+                                  key=lambda run: run[0])
+            print(f"{path.parent.name[:18]:<18} {seg_time:>8.3f} {out_time:>8.3f} "
+                  f"{out_time / seg_time:>6.2f} | "
+                  + " ".join(f"{spent.get(p, 0.0):>11.3f}" for p in parts))
 
     per_map = cli_seconds_per_map(paths)
     print(f"\n`segmap segment` over the {len(paths)} maps in one process: {per_map:.3f} s per map, "
