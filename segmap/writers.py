@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .borders import touching_pairs
 from .graph import geojson_bytes, graphml_bytes, topological_graph
 from .grid import OCCUPIED, UNKNOWN
 from .io import image_origin
@@ -88,6 +89,49 @@ def region_colours(n_regions):
     rgb = np.round(table * 255).astype(np.uint8)
     rgb[0] = 0
     return rgb
+
+
+#: The most colours of regions that the overlay's palette holds (three shades of each, the map's
+#: three greys and the two colours of the centre markers in 256 entries).
+PALETTE_REGIONS = 83
+
+
+def region_colour_ids(labels):
+    """The colour of each region in regions.png and overlay.png, or ``None`` for its own.
+
+    Up to :data:`PALETTE_REGIONS` regions each has its own colour (``None``).
+    Beyond, a region takes one of that many colours, its id's own where no
+    region it touches (8-neighbours) has it yet, else the next free one, in
+    the order of the ids: regions that touch always differ, and the images
+    stay palette PNGs, which on a map of a few hundred regions encode in a
+    tenth of the time of RGB ones. ``None`` too where some region touches
+    so many others that no colour is left.
+
+    Returns
+    -------
+    ndarray of int32, shape (n_regions + 1,) or None
+        Colour id (1..PALETTE_REGIONS) of each region, 0 for none.
+    """
+    n = _n_labels(labels)
+    if n <= PALETTE_REGIONS:
+        return None
+    a, b, _, _, _ = touching_pairs(np.where(labels > 0, labels, -1).astype(np.int32))
+    # Each touching pair of regions once, both ways round, sorted by region.
+    keys = np.unique(np.concatenate([a * (n + 1) + b, b * (n + 1) + a]))
+    region_of, other = np.divmod(keys, n + 1)
+    starts = np.searchsorted(region_of, np.arange(n + 2))
+    colour = np.zeros(n + 1, dtype=np.int32)
+    for region in range(1, n + 1):
+        taken = set(colour[other[starts[region]:starts[region + 1]]].tolist())
+        first = (region - 1) % PALETTE_REGIONS
+        for step in range(PALETTE_REGIONS):
+            candidate = (first + step) % PALETTE_REGIONS + 1
+            if candidate not in taken:
+                colour[region] = candidate
+                break
+        else:
+            return None
+    return colour
 
 
 # Indexed by cell state: FREE = 0, OCCUPIED = 1, UNKNOWN = 2.
@@ -372,10 +416,12 @@ def _images(segmentation):
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
     row0, col0 = grid.offset
     centres = [(r.row + row0, r.col + col0) for r in segmentation.regions]
-    n = _n_labels(labels)
+    colour = region_colour_ids(labels)
+    shown = labels if colour is None else np.take(colour, labels)
+    n = _n_labels(shown)
     return {"labels.png": labels_png(labels),
-            "regions.png": table_png_bytes(table_index(labels, cells), regions_table(n)),
-            "overlay.png": table_png_bytes(overlay_index(labels, cells, centres), overlay_table(n))}
+            "regions.png": table_png_bytes(table_index(shown, cells), regions_table(n)),
+            "overlay.png": table_png_bytes(overlay_index(shown, cells, centres), overlay_table(n))}
 
 
 def write_segmentation(segmentation, folder, include_timings=True):

@@ -143,3 +143,47 @@ def test_render_outputs_raises_what_either_thread_raises(failing, monkeypatch):
     monkeypatch.setattr(writers, failing, broken)
     with pytest.raises(OSError, match=f"{failing} failed"):
         writers.render_outputs(segmentation, include_timings=False)
+
+
+def test_many_regions_share_colours_only_where_they_do_not_touch():
+    from segmap.borders import touching_pairs
+    from segmap.writers import PALETTE_REGIONS, region_colour_ids
+
+    # A 20 x 15 lattice of 300 square regions: a palette holds 83 colours.
+    labels = np.kron(np.arange(1, 301, dtype=np.int32).reshape(20, 15), np.ones((4, 4), np.int32))
+    few = np.kron(np.arange(1, 22, dtype=np.int32).reshape(3, 7), np.ones((4, 4), np.int32))
+    assert region_colour_ids(few) is None   # 21 regions: each its own colour
+    colour = region_colour_ids(labels)
+    assert colour.shape == (301,) and colour[0] == 0
+    assert 1 <= colour[1:].min() and colour.max() <= PALETTE_REGIONS
+    a, b, _, _, _ = touching_pairs(labels)
+    assert np.all(colour[a] != colour[b])
+    # A region coloured after more neighbours than there are colours, each already in its
+    # own: no colour is left for it, and every region keeps its own.
+    hub = np.zeros((3, 2 * PALETTE_REGIONS + 1), dtype=np.int32)
+    hub[0, ::2] = np.arange(1, PALETTE_REGIONS + 2)
+    hub[1:] = PALETTE_REGIONS + 2
+    assert region_colour_ids(hub) is None
+
+
+def test_regions_and_overlay_of_many_regions_are_palette_images():
+    from segmap.grid import OccupancyGrid
+
+    labels = np.kron(np.arange(1, 301, dtype=np.int32).reshape(20, 15), np.ones((4, 4), np.int32))
+    cells = np.full(labels.shape, FREE, dtype=np.uint8)
+    cells[::7, ::5] = OCCUPIED
+    from segmap import writers
+
+    class Fake:  # the parts of a Segmentation that the images read
+        grid = OccupancyGrid(cells, 0.05)
+        regions = []
+
+        @staticmethod
+        def labels_in_image_frame():
+            return labels
+
+    images = writers._images(Fake)
+    for name in ("regions.png", "overlay.png"):
+        with Image.open(io.BytesIO(images[name])) as image:
+            assert image.mode == "P", name
+    assert _decoded(images["labels.png"])[1].astype(np.int32).tolist() == labels.tolist()
