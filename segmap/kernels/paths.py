@@ -693,47 +693,57 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
     # capped at ``cap`` (no path is clearer than its ends).
     width = passable.shape[1]
     r0, c0, r1, c1 = _window_of(passable.shape, window)
-    wh = r1 - r0
-    ww = c1 - c0
-    n = wh * ww
+    n = (r1 - r0) * (c1 - c0)
     is_target = np.zeros(n, dtype=np.bool_)
     for t in range(targets.shape[0]):
         tr = targets[t] // width
         tc = targets[t] - tr * width
         if r0 <= tr < r1 and c0 <= tc < c1:
-            is_target[(tr - r0) * ww + (tc - c0)] = True
+            is_target[(tr - r0) * (c1 - c0) + (tc - c0)] = True
+    best = np.full(n, -1.0)
+    done = np.zeros(n, dtype=np.bool_)
+    raised = np.empty(max(sources.shape[0], 8), dtype=np.int64)
+    count = _seed_flood(passable, distance, sources, window, cap, best, raised)
     scale = 1.0 / (resolution * resolution)
     top_level = int(cap * cap * scale + 0.5)
     if top_level > 4 * n + 64:
         # Ends far clearer than the window is wide (open space at a fine
         # resolution): more buckets than cells, so a heap instead.
-        return _heap_bottleneck(passable, distance, sources, window, cap, is_target)
+        heap = [(-best[raised[k]], raised[k]) for k in range(count)]
+        heapq.heapify(heap)
+        while len(heap) > 0:
+            _, i = heapq.heappop(heap)
+            if done[i]:
+                continue
+            done[i] = True
+            if is_target[i]:
+                return best[i]
+            for k in range(_raise_neighbours(passable, distance, window, i, best, done, raised)):
+                heapq.heappush(heap, (-best[raised[k]], raised[k]))
+        return -1.0
     # Buckets by squared clearance in cells, as linked lists of entries.
     head = np.full(top_level + 1, -1, dtype=np.int64)
-    entry_cell = np.empty(n + sources.shape[0], dtype=np.int64)
-    entry_next = np.empty(n + sources.shape[0], dtype=np.int64)
+    entry_cell = np.empty(n + count, dtype=np.int64)
+    entry_next = np.empty(n + count, dtype=np.int64)
     n_entries = 0
-    best = np.full(n, -1.0)
-    done = np.zeros(n, dtype=np.bool_)
-    for k in range(sources.shape[0]):
-        sr = sources[k] // width
-        sc = sources[k] - sr * width
-        if r0 <= sr < r1 and c0 <= sc < c1:
-            local = (sr - r0) * ww + (sc - c0)
-            value = min(distance[sr, sc], cap)
-            if value > best[local]:
-                best[local] = value
-                level = int(value * value * scale + 0.5)
-                entry_cell[n_entries] = local
-                entry_next[n_entries] = head[level]
-                head[level] = n_entries
-                n_entries += 1
     level = top_level
-    while level >= 0:
-        e = head[level]
-        if e < 0:
+    while True:
+        for k in range(count):
+            if n_entries == entry_cell.shape[0]:
+                entry_cell = _grown(entry_cell)
+                entry_next = _grown(entry_next)
+            value = best[raised[k]]
+            bucket = int(value * value * scale + 0.5)
+            entry_cell[n_entries] = raised[k]
+            entry_next[n_entries] = head[bucket]
+            head[bucket] = n_entries
+            n_entries += 1
+        count = 0
+        while level >= 0 and head[level] < 0:
             level -= 1
-            continue
+        if level < 0:
+            return -1.0
+        e = head[level]
         head[level] = entry_next[e]
         i = entry_cell[e]
         if done[i]:
@@ -741,72 +751,54 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
         done[i] = True
         if is_target[i]:
             return best[i]
-        lr = i // ww
-        lc = i - lr * ww
-        for k in range(8):
-            rr = lr + _NEIGHBOUR_ROWS[k]
-            cc = lc + _NEIGHBOUR_COLS[k]
-            if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
-                continue
-            j = rr * ww + cc
-            if done[j]:
-                continue
-            value = min(best[i], distance[rr + r0, cc + c0])
-            if value > best[j]:
-                best[j] = value
-                if n_entries == entry_cell.shape[0]:
-                    entry_cell = _grown(entry_cell)
-                    entry_next = _grown(entry_next)
-                bucket = int(value * value * scale + 0.5)
-                entry_cell[n_entries] = j
-                entry_next[n_entries] = head[bucket]
-                head[bucket] = n_entries
-                n_entries += 1
-    return -1.0
+        count = _raise_neighbours(passable, distance, window, i, best, done, raised)
 
 
 @njit(cache=True, nogil=True)
-def _heap_bottleneck(passable, distance, sources, window, cap, is_target):
-    # _best_bottleneck's flood with a heap for its queue: the same bottleneck.
+def _seed_flood(passable, distance, sources, window, cap, best, seeded):
+    # The sources inside the window, their values (clearance up to ``cap``)
+    # in ``best``; their local indices go into ``seeded``, and their count out.
     width = passable.shape[1]
     r0, c0, r1, c1 = _window_of(passable.shape, window)
-    wh = r1 - r0
-    ww = c1 - c0
-    best = np.full(wh * ww, -1.0)
-    done = np.zeros(wh * ww, dtype=np.bool_)
-    heap = [(0.0, np.int64(0))]
-    heap.pop()
+    count = 0
     for k in range(sources.shape[0]):
         sr = sources[k] // width
         sc = sources[k] - sr * width
         if r0 <= sr < r1 and c0 <= sc < c1:
-            local = (sr - r0) * ww + (sc - c0)
+            local = (sr - r0) * (c1 - c0) + (sc - c0)
             value = min(distance[sr, sc], cap)
             if value > best[local]:
                 best[local] = value
-                heapq.heappush(heap, (-value, np.int64(local)))
-    while len(heap) > 0:
-        _, i = heapq.heappop(heap)
-        if done[i]:
+                seeded[count] = local
+                count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _raise_neighbours(passable, distance, window, i, best, done, raised):
+    # The flood's step from window cell ``i``: each passable neighbour not yet
+    # done gets the lower of i's value and its own clearance where that is
+    # higher than its value so far; those neighbours go into ``raised``.
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
+    wh = r1 - r0
+    ww = c1 - c0
+    lr = i // ww
+    lc = i - lr * ww
+    count = 0
+    for k in range(8):
+        rr = lr + _NEIGHBOUR_ROWS[k]
+        cc = lc + _NEIGHBOUR_COLS[k]
+        if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
             continue
-        done[i] = True
-        if is_target[i]:
-            return best[i]
-        lr = i // ww
-        lc = i - lr * ww
-        for k in range(8):
-            rr = lr + _NEIGHBOUR_ROWS[k]
-            cc = lc + _NEIGHBOUR_COLS[k]
-            if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
-                continue
-            j = rr * ww + cc
-            if done[j]:
-                continue
-            value = min(best[i], distance[rr + r0, cc + c0])
-            if value > best[j]:
-                best[j] = value
-                heapq.heappush(heap, (-value, np.int64(j)))
-    return -1.0
+        j = rr * ww + cc
+        if done[j]:
+            continue
+        value = min(best[i], distance[rr + r0, cc + c0])
+        if value > best[j]:
+            best[j] = value
+            raised[count] = j
+            count += 1
+    return count
 
 
 @njit(cache=True, nogil=True)
