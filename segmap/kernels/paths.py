@@ -627,6 +627,8 @@ def shortest_cell_path(passable, sources, targets, window):
         Flat cells of a shortest path from a source to a target; empty if
         there is none inside the window.
     """
+    # No clearance floor: the passable mask stands in for the distances (every
+    # passable cell is >= 0), so no full-size array is made for them.
     return _cell_search(passable, passable, 0.0, sources, targets, window, -1)
 
 
@@ -638,7 +640,8 @@ def widest_cell_path(passable, distance, resolution, sources, targets, window):
     Two searches: a flood from the sources by decreasing clearance finds the
     best bottleneck, then A* finds the shortest path over the cells at least
     that clear. Only the flood visits the cells clearer than the bottleneck,
-    and it does so in a bucket queue, once each.
+    settling each once from a bucket queue (a heap where the buckets would
+    outnumber the window's cells).
 
     ``distance`` must be a distance transform in metres (each value the
     square root of a whole number of squared cells, times ``resolution``):
