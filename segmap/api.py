@@ -15,7 +15,8 @@ from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
 from .stems import narrow_stems
 from .regions import (Partition, basin_image, build_regions, fill_free_space, keep_regions_whole,
-                      label_adjacency, merge_small_regions, recount_cells)
+                      label_adjacency, merge_small_regions, recount_cells,
+                      refill_free_space)
 
 
 @dataclass(eq=False)
@@ -86,20 +87,65 @@ def passable_cells(grid, params):
     return grid.cells == FREE
 
 
-def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lambda name: None):
-    """Basins at the map's resolution, filled and grouped into regions (fusion, small merges).
+def fill_sources(working, mean_shift, labelled, distance, fill):
+    """The working cell each map cell takes its basin from, -1 for none.
 
-    ``lap(name)`` is called after the fill and after the grouping, for the timings.
+    A map cell of a working cell with a basin takes that cell; with ``fill``,
+    every ``labelled`` cell connected to one takes the cell the fill reached it
+    from (widest space first, :func:`segmap.regions.fill_free_space`). The fill
+    only copies labels along its wave, and the wave's course depends on which
+    cells start labelled, not on their values: so these sources give the basin
+    labels of any mean-shift whose basins cover the same working cells, the
+    same as filling its basin image would (:func:`basin_labels_of`).
 
     Returns
     -------
-    basin_labels : ndarray of int32, shape grid.shape
-    partition : Partition
+    ndarray of int32, shape working.map_shape
     """
-    basin_labels = basin_image(working, mean_shift.basin_of_cell, labelled)
-    if params.fill:
-        fill_free_space(basin_labels, labelled, distance)
-    lap("fill")
+    cells = np.flatnonzero(mean_shift.basin_of_cell >= 0).astype(np.int32)
+    source = np.full(mean_shift.basin_of_cell.shape, -1, dtype=np.int32)
+    source[cells] = cells
+    sources = basin_image(working, source, labelled)
+    if fill:
+        fill_free_space(sources, labelled, distance)
+    return sources
+
+
+def basin_labels_of(mean_shift, sources):
+    """Map-resolution basin labels (-1 for none) from :func:`fill_sources`' sources."""
+    return lookup(mean_shift.basin_of_cell.astype(np.int32, copy=False), sources, np.int32(-1))
+
+
+def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance, fill):
+    """Basin labels after the stems' rerun, from the first fill's ``sources``.
+
+    The rerun gives the stems' cells new basins: their map cells, and the cells
+    the fill reached from them, follow with no new fill. A stem cell may be
+    left with no basin (it cannot move within its stem): the map cells that
+    came from it are filled again from around them, as if they had never
+    been labelled. Where the rerun gives a basin to a working cell that had
+    none (``covered``: the cells that had one), the fill is run again.
+    """
+    now_covered = mean_shift.basin_of_cell >= 0
+    if (now_covered & ~covered).any():
+        sources = fill_sources(working, mean_shift, labelled, distance, fill)
+    basin_labels = basin_labels_of(mean_shift, sources)
+    lost = covered & ~now_covered
+    if lost.any():
+        cells = np.flatnonzero(lookup(lost, sources, False))
+        basin_labels.flat[cells] = -1
+        if fill:
+            refill_free_space(basin_labels, labelled, distance, cells)
+    return basin_labels
+
+
+def group_basins(grid, params, mean_shift, basin_labels, distance):
+    """The basins grouped into regions: fusion by saddle, then small regions merged.
+
+    Returns
+    -------
+    Partition
+    """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
     pairs, counts, saddles = label_adjacency(basin_labels, distance)
@@ -115,8 +161,7 @@ def group_basins(grid, params, working, mean_shift, labelled, distance, lap=lamb
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
-    lap("merge")
-    return basin_labels, partition
+    return partition
 
 
 def _coarse_regions(mean_shift, partition, shape):
@@ -170,8 +215,11 @@ def segment(grid, params=None):
         fillable = labelled & ~thin_parts(open_space, distance,
                                           params.sliver_width / 2 / grid.resolution,
                                           params.sliver_area / grid.resolution ** 2)
+    sources = fill_sources(working, mean_shift, fillable, distance, params.fill)
+    basin_labels = basin_labels_of(mean_shift, sources)
     lap("fill")
-    basin_labels, partition = group_basins(grid, params, working, mean_shift, fillable, distance, lap)
+    partition = group_basins(grid, params, mean_shift, basin_labels, distance)
+    lap("merge")
 
     if params.stem_ratio is not None and mean_shift.n_basins > 1:
         stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
@@ -179,12 +227,18 @@ def segment(grid, params=None):
                              ratio=params.stem_ratio,
                              min_cells=params.min_region_area / working.resolution ** 2)
         if stems.any():
+            covered = mean_shift.basin_of_cell >= 0
             mean_shift = rerun_within(mean_shift, working, params, stems, reuse=True)
             lap("stems")
-            basin_labels, partition = group_basins(grid, params, working, mean_shift, fillable,
-                                                   distance, lap)
+            basin_labels = stem_basin_labels(working, mean_shift, sources, covered, fillable,
+                                             distance, params.fill)
+            del covered
+            lap("fill")
+            partition = group_basins(grid, params, mean_shift, basin_labels, distance)
+            lap("merge")
         else:
             lap("stems")
+    del sources
 
     keep_regions_whole(basin_labels, partition, fillable if params.fill else None, distance)
     del fillable

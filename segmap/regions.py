@@ -90,6 +90,17 @@ def fill_free_space(labels, passable, distance, levels_per_cell=None):
     return int(clearance_fill(labels, passable, distance, levels))
 
 
+def refill_free_space(labels, passable, distance, cells):
+    """:func:`fill_free_space` again over ``cells``, cleared (-1) after a fill (in place).
+
+    Each cleared cell takes its label from the labelled cells around it, widest
+    space first; ``cells`` (flat indices, increasing) must be the only
+    unlabelled passable cells beside a label. Costs what ``cells`` do, not the map.
+    """
+    clearance_refill(labels, np.ascontiguousarray(passable), distance, FILL_LEVELS_PER_CELL,
+                     cells)
+
+
 def largest_pieces(labels):
     """Cells in the largest 8-connected piece of their label (labels below 1 are none).
 
@@ -130,8 +141,7 @@ def keep_regions_whole(basin_labels, partition, fillable, distance):
         if fillable is not None:
             # Only the cleared cells are unlabelled beside a label: the fill's other cells are
             # all labelled, its unreached ones touch none.
-            clearance_refill(basin_labels, np.ascontiguousarray(fillable), distance,
-                             FILL_LEVELS_PER_CELL, cells)
+            refill_free_space(basin_labels, fillable, distance, cells)
     return int(cells.size)
 
 

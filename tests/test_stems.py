@@ -1,9 +1,11 @@
 """Stems (segmap.stems): corridors that open straight onto a wider space become regions."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from segmap import evaluation as ev
-from segmap.api import segment
+from segmap.api import basin_labels_of, fill_sources, segment, stem_basin_labels
 from segmap.clearance import build_working_grid
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import load_map
@@ -74,6 +76,44 @@ def test_rerun_moves_only_the_cells_and_the_paths_through_them():
     for i in safe[through]:  # confined to the rerun cells, whatever path they had before
         assert rerun[after.convergence_path(i)].all()
     assert rerun_within(before, working, params, np.zeros_like(cells)) is before
+
+
+def _rerun_corridor():
+    grid, params = hall_with_corridor(), Params()
+    working = build_working_grid(grid, params)
+    before = run_mean_shift(working, params)
+    cells = np.zeros(working.shape, dtype=bool)
+    cells[45:55, 100:155] = True
+    passable = grid.cells == FREE
+    distance = distance_to_false(passable)
+    sources = fill_sources(working, before, passable, distance, True)
+    return working, before, rerun_within(before, working, params, cells), passable, distance, sources
+
+
+def test_after_the_rerun_the_first_fill_gives_the_basin_labels_a_new_fill_would():
+    working, before, after, passable, distance, sources = _rerun_corridor()
+    covered = before.basin_of_cell >= 0
+    assert np.array_equal(covered, after.basin_of_cell >= 0)
+    fresh = basin_labels_of(after, fill_sources(working, after, passable, distance, True))
+    reused = stem_basin_labels(working, after, sources, covered, passable, distance, True)
+    assert np.array_equal(reused, fresh)
+    assert not np.array_equal(reused, basin_labels_of(before, sources))  # the rerun moved cells
+
+
+def test_map_cells_of_a_stem_cell_left_without_a_basin_are_filled_from_around_them():
+    working, before, after, passable, distance, sources = _rerun_corridor()
+    covered = before.basin_of_cell >= 0
+    lost = np.flatnonzero(after.basin_of_cell >= 0)[len(np.flatnonzero(covered)) // 2]
+    basin_of_cell = after.basin_of_cell.copy()
+    basin_of_cell[lost] = -1
+    after = replace(after, basin_of_cell=basin_of_cell)
+    labels = stem_basin_labels(working, after, sources, covered, passable, distance, True)
+    came_from_lost = sources == lost
+    assert came_from_lost.any()
+    assert np.all(labels[passable] >= 0)  # filled again, from the basins around
+    assert np.array_equal(labels[~came_from_lost], basin_labels_of(after, sources)[~came_from_lost])
+    unfilled = stem_basin_labels(working, after, sources, covered, passable, distance, False)
+    assert np.all(unfilled[came_from_lost] == -1)
 
 
 def test_narrow_stems_needs_a_wide_body_a_large_part_and_an_elongated_one():
