@@ -152,7 +152,46 @@ def label_maxima(values, labels, n_labels):
     return best
 
 
+# The scans below run their rows in parallel, twice: once to count each row's items, then
+# to write them into the row's own stretch of the lists, so the lists come in raster order on
+# any number of threads. Their neighbour offsets are constants, which numba unrolls: offsets
+# computed per cell cost three to four times as much.
+
+
 @njit(cache=True, nogil=True)
+def _row_starts(counts):
+    # counts[r + 1] holds row r's count; in place, counts[r] becomes where row r starts.
+    for r in range(counts.shape[0] - 1):
+        counts[r + 1] += counts[r]
+    return counts
+
+
+@njit(cache=True, nogil=True)
+def _row_saddles(labels, distance, r, pairs, values, at, write):
+    # Row r's part of border_saddles, written from ``at`` if ``write``; returns its count.
+    height, width = labels.shape
+    n = 0
+    for c in range(width):
+        a = labels[r, c]
+        if a < 0:
+            continue
+        for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+            rr = r + dr
+            cc = c + dc
+            if rr >= height or cc < 0 or cc >= width:
+                continue
+            b = labels[rr, cc]
+            if b < 0 or b == a:
+                continue
+            if write:
+                pairs[at + n, 0] = min(a, b)
+                pairs[at + n, 1] = max(a, b)
+                values[at + n] = min(distance[r, c], distance[rr, cc])
+            n += 1
+    return n
+
+
+@njit(cache=True, parallel=True, nogil=True)
 def border_saddles(labels, distance):
     """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
     once per touching cell pair, with min(distance) of the two cells.
@@ -160,73 +199,106 @@ def border_saddles(labels, distance):
     Returns
     -------
     pairs : ndarray of int64, shape (n, 2)
+        In raster order of their first cell.
     values : ndarray of float64, shape (n,)
     """
-    height, width = labels.shape
-    count = 0
-    for phase in range(2):
-        if phase == 1:
-            pairs = np.empty((count, 2), dtype=np.int64)
-            values = np.empty(count)
-            count = 0
-        for r in range(height):
-            for c in range(width):
-                a = labels[r, c]
-                if a < 0:
-                    continue
-                for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
-                    rr = r + dr
-                    cc = c + dc
-                    if rr >= height or cc < 0 or cc >= width:
-                        continue
-                    b = labels[rr, cc]
-                    if b < 0 or b == a:
-                        continue
-                    if phase == 1:
-                        pairs[count, 0] = min(a, b)
-                        pairs[count, 1] = max(a, b)
-                        values[count] = min(distance[r, c], distance[rr, cc])
-                    count += 1
+    height = labels.shape[0]
+    starts = np.zeros(height + 1, dtype=np.int64)
+    pairs = np.empty((0, 2), dtype=np.int64)
+    values = np.empty(0)
+    for row in prange(height):
+        starts[row + 1] = _row_saddles(labels, distance, np.int64(row), pairs, values, 0, False)
+    _row_starts(starts)
+    pairs = np.empty((starts[height], 2), dtype=np.int64)
+    values = np.empty(starts[height])
+    for row in prange(height):
+        _row_saddles(labels, distance, np.int64(row), pairs, values, starts[row], True)
     return pairs, values
 
 
 @njit(cache=True, nogil=True)
+def _row_border_cells(labels, r, cells, others, at, write):
+    # Row r's part of border_cells, written from ``at`` if ``write``; returns its count.
+    height, width = labels.shape
+    n = 0
+    for c in range(width):
+        a = labels[r, c]
+        if a < 0:
+            continue
+        other = -1
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                rr = r + dr
+                cc = c + dc
+                if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                    continue
+                b = labels[rr, cc]
+                if b >= 0 and b != a and (other < 0 or b < other):
+                    other = b
+        if other >= 0:
+            if write:
+                cells[at + n] = r * width + c
+                others[at + n] = other
+            n += 1
+    return n
+
+
+@njit(cache=True, parallel=True, nogil=True)
 def border_cells(labels):
     """Cells of a label (>= 0) that touch another label: their flat index and the other label.
 
-    A cell touching several other labels is listed once, with the smallest.
+    A cell touching several other labels is listed once, with the smallest;
+    the cells come in raster order.
     """
-    height, width = labels.shape
-    count = 0
-    for phase in range(2):
-        if phase == 1:
-            cells = np.empty(count, dtype=np.int64)
-            others = np.empty(count, dtype=np.int64)
-            count = 0
-        for r in range(height):
-            for c in range(width):
-                a = labels[r, c]
-                if a < 0:
-                    continue
-                other = -1
-                for dr in range(-1, 2):
-                    for dc in range(-1, 2):
-                        rr = r + dr
-                        cc = c + dc
-                        if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                            continue
-                        b = labels[rr, cc]
-                        if b >= 0 and b != a and (other < 0 or b < other):
-                            other = b
-                if other >= 0:
-                    if phase == 1:
-                        cells[count] = r * width + c
-                        others[count] = other
-                    count += 1
+    height = labels.shape[0]
+    starts = np.zeros(height + 1, dtype=np.int64)
+    cells = np.empty(0, dtype=np.int64)
+    others = np.empty(0, dtype=np.int64)
+    for row in prange(height):
+        starts[row + 1] = _row_border_cells(labels, np.int64(row), cells, others, 0, False)
+    _row_starts(starts)
+    cells = np.empty(starts[height], dtype=np.int64)
+    others = np.empty(starts[height], dtype=np.int64)
+    for row in prange(height):
+        _row_border_cells(labels, np.int64(row), cells, others, starts[row], True)
     return cells, others
 
 
 @njit(cache=True, nogil=True)
+def _row_touching(labels, r, first, second, diagonal, at, write):
+    # Row r's part of touching_cells, written from ``at`` if ``write``; returns its count.
+    height, width = labels.shape
+    below = r + 1 < height
+    n = 0
+    for c in range(width):
+        a = labels[r, c]
+        if a < 0:
+            continue
+        i = r * width + c
+        # The four neighbours by cases: offsets computed from k cost half as much again.
+        for k in range(4):
+            if k == 0:
+                ok, j, rr, cc = c + 1 < width, i + 1, r, c + 1
+            elif k == 1:
+                ok, j, rr, cc = below, i + width, r + 1, c
+            elif k == 2:
+                ok, j, rr, cc = below and c + 1 < width, i + width + 1, r + 1, c + 1
+            else:
+                ok, j, rr, cc = below and c > 0, i + width - 1, r + 1, c - 1
+            if not ok:
+                continue
+            b = labels[rr, cc]
+            if b < 0 or b == a:
+                continue
+            if write:
+                first[at + n] = i
+                second[at + n] = j
+                diagonal[at + n] = k >= 2
+            n += 1
+    return n
+
+
+@njit(cache=True, parallel=True, nogil=True)
 def touching_cells(labels):
     """Every pair of 8-neighbour cells with different labels (both >= 0).
 
@@ -240,41 +312,19 @@ def touching_cells(labels):
     diagonal : ndarray of bool
         Whether they are diagonal neighbours.
     """
-    height, width = labels.shape
-    count = 0
-    # The four neighbours by cases: offsets computed from k cost half as much again.
-    for phase in range(2):
-        if phase == 1:
-            first = np.empty(count, dtype=np.int64)
-            second = np.empty(count, dtype=np.int64)
-            diagonal = np.empty(count, dtype=np.bool_)
-            count = 0
-        for r in range(height):
-            below = r + 1 < height
-            for c in range(width):
-                a = labels[r, c]
-                if a < 0:
-                    continue
-                i = r * width + c
-                for k in range(4):
-                    if k == 0:
-                        ok, j, rr, cc = c + 1 < width, i + 1, r, c + 1
-                    elif k == 1:
-                        ok, j, rr, cc = below, i + width, r + 1, c
-                    elif k == 2:
-                        ok, j, rr, cc = below and c + 1 < width, i + width + 1, r + 1, c + 1
-                    else:
-                        ok, j, rr, cc = below and c > 0, i + width - 1, r + 1, c - 1
-                    if not ok:
-                        continue
-                    b = labels[rr, cc]
-                    if b < 0 or b == a:
-                        continue
-                    if phase == 1:
-                        first[count] = i
-                        second[count] = j
-                        diagonal[count] = k >= 2
-                    count += 1
+    height = labels.shape[0]
+    starts = np.zeros(height + 1, dtype=np.int64)
+    first = np.empty(0, dtype=np.int64)
+    second = np.empty(0, dtype=np.int64)
+    diagonal = np.empty(0, dtype=np.bool_)
+    for row in prange(height):
+        starts[row + 1] = _row_touching(labels, np.int64(row), first, second, diagonal, 0, False)
+    _row_starts(starts)
+    first = np.empty(starts[height], dtype=np.int64)
+    second = np.empty(starts[height], dtype=np.int64)
+    diagonal = np.empty(starts[height], dtype=np.bool_)
+    for row in prange(height):
+        _row_touching(labels, np.int64(row), first, second, diagonal, starts[row], True)
     return first, second, diagonal
 
 
