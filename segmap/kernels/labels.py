@@ -328,6 +328,73 @@ def touching_cells(labels):
     return first, second, diagonal
 
 
+#: The parts near_border_peaks deals its groups of waves into, to run in parallel.
+_WAVE_PARTS = 16
+
+
+@njit(cache=True, nogil=True)
+def _find(parent, i):
+    # The root of i in a union-find forest, with the path to it compressed.
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        parent[i], i = root, parent[i]
+    return root
+
+
+@njit(cache=True, nogil=True)
+def _wave_groups(flat, width, height, seeds, reach):
+    # The group of each seed, and their number: seeds of one label share a group when their
+    # waves may meet. A wave covers at most ``reach`` cells around its seed, so two seeds whose
+    # tiles of reach + 1 cells are three tiles apart (more than two reaches) never meet; seeds
+    # of one label in tiles up to two apart are joined.
+    tile = reach + 1
+    tiles_w = (width + tile - 1) // tile
+    tiles_h = (height + tile - 1) // tile
+    n_tiles = tiles_w * tiles_h
+    m = seeds.shape[0]
+    keys = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        i = seeds[k]
+        r = i // width
+        c = i - r * width
+        keys[k] = flat[i] * n_tiles + (r // tile) * tiles_w + c // tile
+    unique = np.unique(keys)
+    parent = np.arange(unique.shape[0])
+    for u in range(unique.shape[0]):
+        key = unique[u]
+        label = key // n_tiles
+        t = key - label * n_tiles
+        tr = t // tiles_w
+        tc = t - tr * tiles_w
+        for dr in range(-2, 3):
+            for dc in range(-2, 3):
+                rr = tr + dr
+                cc = tc + dc
+                if rr < 0 or rr >= tiles_h or cc < 0 or cc >= tiles_w or (dr == 0 and dc == 0):
+                    continue
+                other = label * n_tiles + rr * tiles_w + cc
+                v = np.searchsorted(unique, other)
+                if v < unique.shape[0] and unique[v] == other:
+                    a = _find(parent, u)
+                    b = _find(parent, v)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+    group_of_unique = np.full(unique.shape[0], -1, dtype=np.int64)
+    n_groups = 0
+    for u in range(unique.shape[0]):
+        root = _find(parent, u)
+        if group_of_unique[root] < 0:
+            group_of_unique[root] = n_groups
+            n_groups += 1
+        group_of_unique[u] = group_of_unique[root]
+    group = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        group[k] = group_of_unique[np.searchsorted(unique, keys[k])]
+    return group, n_groups
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
     """Largest distance within ``max_steps`` cells of each border, on each of its sides.
@@ -338,10 +405,13 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     space gets just behind a border: about as wide as the border itself along
     a corridor, much wider behind a doorway.
 
-    Since a wave never leaves its label, the labels' waves are independent
-    and run in parallel, each in its own stretch of one queue; within a label
-    the cells are reached in the order a single wave over all labels reaches
-    them, so ties go the same way on any number of threads.
+    A wave never leaves its label and goes at most ``max_steps`` cells, so
+    the waves of different labels, and of seeds of one label far enough
+    apart, never meet: each such group of seeds runs on its own (the groups
+    in parallel, each over its own box of the map rather than a whole
+    label's cells), and within a group the cells are reached in the order a
+    single wave over all labels reaches them, so ties go the same way on any
+    number of threads.
 
     Returns
     -------
@@ -351,71 +421,102 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     height, width = labels.shape
     n = height * width
     flat = labels.ravel()
-    n_labels = 0
-    for i in range(n):
-        if flat[i] + 1 > n_labels:
-            n_labels = flat[i] + 1
-    # each label's stretch of the queue holds at most its own cells
-    cell_start = np.zeros(n_labels + 1, dtype=np.int64)
-    for i in range(n):
-        if flat[i] >= 0:
-            cell_start[flat[i] + 1] += 1
-    seed_start = np.zeros(n_labels + 1, dtype=np.int64)
-    for k in range(seeds.shape[0]):
-        seed_start[flat[seeds[k]] + 1] += 1
-    for label in range(n_labels):
-        cell_start[label + 1] += cell_start[label]
-        seed_start[label + 1] += seed_start[label]
-    # seeds grouped by label, in their given order within each
-    by_label = np.empty(seeds.shape[0], dtype=np.int64)
-    fill = seed_start[:-1].copy()
-    for k in range(seeds.shape[0]):
-        label = flat[seeds[k]]
-        by_label[fill[label]] = k
-        fill[label] += 1
-    # owner = 2 * border + side, or -1; int32 keeps the wave's memory traffic down
-    owner = np.full(n, -1, dtype=np.int32)
-    queue = np.empty(n, dtype=np.int32)
     peaks = np.full((n_borders, 2), -np.inf)
-    for label in prange(n_labels):
-        tail = cell_start[label]
-        for s in range(seed_start[label], seed_start[label + 1]):
-            k = by_label[s]
-            i = seeds[k]
-            if owner[i] < 0:
-                owner[i] = 2 * seed_border[k] + seed_side[k]
-                queue[tail] = i
-                tail += 1
-        head = cell_start[label]
-        step = 0
-        while head < tail:
-            level_end = tail
-            while head < level_end:
-                i = queue[head]
-                head += 1
-                r = i // width
-                c = i - r * width
-                tag = owner[i]
-                border = tag // 2
-                side = tag - 2 * border
-                if distance[r, c] > peaks[border, side]:
-                    peaks[border, side] = distance[r, c]
-                if step >= max_steps:
-                    continue
-                for dr in range(-1, 2):
-                    for dc in range(-1, 2):
-                        rr = r + dr
-                        cc = c + dc
-                        if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                            continue
-                        j = rr * width + cc
-                        # the label first: another label's cells belong to another thread
-                        if labels[rr, cc] != label or owner[j] >= 0:
-                            continue
-                        owner[j] = tag
-                        queue[tail] = j
-                        tail += 1
-            step += 1
+    m = seeds.shape[0]
+    if m == 0:
+        return peaks
+    group, n_groups = _wave_groups(flat, width, height, seeds, max_steps)
+    # seeds by group, in their given order within each; each group's box, reach included
+    start = np.zeros(n_groups + 1, dtype=np.int64)
+    low_r = np.full(n_groups, height, dtype=np.int64)
+    high_r = np.full(n_groups, -1, dtype=np.int64)
+    low_c = np.full(n_groups, width, dtype=np.int64)
+    high_c = np.full(n_groups, -1, dtype=np.int64)
+    for k in range(m):
+        g = group[k]
+        start[g + 1] += 1
+        r = seeds[k] // width
+        c = seeds[k] - r * width
+        low_r[g] = min(low_r[g], r)
+        high_r[g] = max(high_r[g], r)
+        low_c[g] = min(low_c[g], c)
+        high_c[g] = max(high_c[g], c)
+    for g in range(n_groups):
+        start[g + 1] += start[g]
+    by_group = np.empty(m, dtype=np.int64)
+    fill = start[:-1].copy()
+    for k in range(m):
+        by_group[fill[group[k]]] = k
+        fill[group[k]] += 1
+    work = np.empty(n_groups, dtype=np.int64)
+    for g in range(n_groups):
+        rows = min(high_r[g] + max_steps, height - 1) - max(low_r[g] - max_steps, 0) + 1
+        cols = min(high_c[g] + max_steps, width - 1) - max(low_c[g] - max_steps, 0) + 1
+        work[g] = rows * cols
+    # The groups dealt into parts by the size of their boxes, largest first to the least loaded,
+    # the parts run in parallel: a plain split of the groups would give one thread the large
+    # ones. More parts than threads, so that any number of threads shares them evenly.
+    part_of = np.empty(n_groups, dtype=np.int64)
+    load = np.zeros(_WAVE_PARTS, dtype=np.int64)
+    part_start = np.zeros(_WAVE_PARTS + 1, dtype=np.int64)
+    for g in np.argsort(-work, kind="mergesort"):
+        p = np.argmin(load)
+        part_of[g] = p
+        load[p] += work[g]
+        part_start[p + 1] += 1
+    for p in range(_WAVE_PARTS):
+        part_start[p + 1] += part_start[p]
+    groups_by_part = np.empty(n_groups, dtype=np.int64)
+    fill = part_start[:-1].copy()
+    for g in range(n_groups):
+        groups_by_part[fill[part_of[g]]] = g
+        fill[part_of[g]] += 1
+    # state: -2 - label for a labelled cell not yet reached, -1 for none, else 2 * border + side
+    state = np.empty(n, dtype=np.int32)
+    for i in prange(n):
+        state[i] = -2 - flat[i] if flat[i] >= 0 else -1
+    for p in prange(_WAVE_PARTS):
+        for q in range(part_start[p], part_start[p + 1]):
+            g = groups_by_part[q]
+            queue = np.empty(work[g], dtype=np.int32)
+            unreached = -2 - flat[seeds[by_group[start[g]]]]
+            tail = 0
+            for s in range(start[g], start[g + 1]):
+                k = by_group[s]
+                i = seeds[k]
+                if state[i] == unreached:
+                    state[i] = 2 * seed_border[k] + seed_side[k]
+                    queue[tail] = i
+                    tail += 1
+            head = 0
+            step = 0
+            while head < tail:
+                level_end = tail
+                while head < level_end:
+                    i = queue[head]
+                    head += 1
+                    r = i // width
+                    c = i - r * width
+                    tag = state[i]
+                    border = tag // 2
+                    side = tag - 2 * border
+                    if distance[r, c] > peaks[border, side]:
+                        peaks[border, side] = distance[r, c]
+                    if step >= max_steps:
+                        continue
+                    for dr in range(-1, 2):
+                        for dc in range(-1, 2):
+                            rr = r + dr
+                            cc = c + dc
+                            if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                                continue
+                            j = rr * width + cc
+                            if state[j] != unreached:
+                                continue
+                            state[j] = tag
+                            queue[tail] = j
+                            tail += 1
+                step += 1
     return peaks
 
 
@@ -1030,34 +1131,39 @@ def gaussian_weights(sigma, truncate):
 @njit(cache=True, parallel=True, nogil=True)
 def _smooth_columns(values, weights, cval):
     # Along axis 0; the symmetric filter's sum in the order scipy.ndimage's
-    # correlate1d takes it (the centre, then the pairs from the outermost in).
-    height, width = values.shape
-    radius = (weights.shape[0] - 1) // 2
-    out = np.empty((height, width))
-    for c in prange(width):
-        for r in range(height):
-            total = values[r, c] * weights[radius]
-            for j in range(radius, 0, -1):
-                below = values[r - j, c] if r - j >= 0 else cval
-                above = values[r + j, c] if r + j < height else cval
-                total += (below + above) * weights[radius - j]
-            out[r, c] = total
-    return out
-
-
-@njit(cache=True, parallel=True, nogil=True)
-def _smooth_rows(values, weights, cval):
+    # correlate1d takes it (the centre, then the pairs from the outermost in). Each output
+    # row adds whole input rows, where a walk down each column would read one number of
+    # every cache line it loads (ten times the time on a large map).
     height, width = values.shape
     radius = (weights.shape[0] - 1) // 2
     out = np.empty((height, width))
     for r in prange(height):
         for c in range(width):
-            total = values[r, c] * weights[radius]
-            for j in range(radius, 0, -1):
+            out[r, c] = values[r, c] * weights[radius]
+        for j in range(radius, 0, -1):
+            weight = weights[radius - j]
+            for c in range(width):
+                below = values[r - j, c] if r - j >= 0 else cval
+                above = values[r + j, c] if r + j < height else cval
+                out[r, c] += (below + above) * weight
+    return out
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def _smooth_rows(values, weights, cval):
+    # Along axis 1, in the same order of sums, one offset at a time along the row.
+    height, width = values.shape
+    radius = (weights.shape[0] - 1) // 2
+    out = np.empty((height, width))
+    for r in prange(height):
+        for c in range(width):
+            out[r, c] = values[r, c] * weights[radius]
+        for j in range(radius, 0, -1):
+            weight = weights[radius - j]
+            for c in range(width):
                 left = values[r, c - j] if c - j >= 0 else cval
                 right = values[r, c + j] if c + j < width else cval
-                total += (left + right) * weights[radius - j]
-            out[r, c] = total
+                out[r, c] += (left + right) * weight
     return out
 
 
