@@ -34,7 +34,7 @@ import numpy as np
 
 from .clearance import remove_small_components
 from .geometry import RowExtents, cell_corners, convex_hull, opening, within
-from .kernels.labels import border_cells, label_pieces, lookup, count_labels
+from .kernels.labels import border_cells, count_labels, label_pieces, lookup, pieces_touching
 
 
 #: A region gets an outline only if it fills at least this share of its convex hull: bent
@@ -130,18 +130,8 @@ def touching_their_region(labels, claimed):
     del marked
     if count == 0:
         return claimed
-    height, width = labels.shape
-    cells = np.flatnonzero(claimed)
-    rows, cols = np.divmod(cells, width)
-    own = labels.ravel()[cells]
-    attached = np.zeros(count + 1, dtype=bool)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            r, c = rows + dr, cols + dc
-            inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-            r, c = np.where(inside, r, 0), np.where(inside, c, 0)
-            touches = inside & (labels[r, c] == own) & ~claimed[r, c]
-            attached[pieces.ravel()[cells[touches]]] = True
+    attached = pieces_touching(pieces, count, np.ascontiguousarray(labels, dtype=np.int32),
+                               np.ascontiguousarray(claimed))
     return lookup(attached, pieces, False)
 
 

@@ -760,6 +760,30 @@ def label_pieces(labels):
     return piece.reshape(height, width), count
 
 
+@njit(cache=True, parallel=True, nogil=True)
+def pieces_touching(pieces, n_pieces, labels, marked):
+    """Which pieces (1..n_pieces, of :func:`label_pieces`) of ``marked`` cells touch an
+    unmarked cell of their own label (8-neighbours); index 0 is False.
+    """
+    height, width = labels.shape
+    touching = np.zeros(n_pieces + 1, dtype=np.bool_)
+    for row in prange(height):
+        r = np.int64(row)
+        for c in range(width):
+            piece = pieces[r, c]
+            if piece == 0 or touching[piece]:
+                continue
+            own = labels[r, c]
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if (0 <= rr < height and 0 <= cc < width and not marked[rr, cc]
+                            and labels[rr, cc] == own):
+                        touching[piece] = True  # the same value from any thread
+    return touching
+
+
 @njit(cache=True, nogil=True)
 def row_extents(labels):
     """The first and last column of every label (>= 0) on every row it occupies.
