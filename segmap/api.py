@@ -222,6 +222,9 @@ def segment(grid, params=None):
     lap("merge")
 
     if params.stem_ratio is not None and mean_shift.n_basins > 1:
+        # The sources give the basin labels again in one lookup; without them the stems' scratch
+        # comes on top of both images, the peak memory of a large open map.
+        del basin_labels
         stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
                              distance_to_false(np.ascontiguousarray(~working.obstacle)),
                              ratio=params.stem_ratio,
@@ -237,6 +240,7 @@ def segment(grid, params=None):
             partition = group_basins(grid, params, mean_shift, basin_labels, distance)
             lap("merge")
         else:
+            basin_labels = basin_labels_of(mean_shift, sources)
             lap("stems")
     del sources
 

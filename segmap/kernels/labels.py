@@ -328,6 +328,14 @@ def touching_cells(labels):
     return first, second, diagonal
 
 
+@njit(cache=True, nogil=True)
+def _grown(queue, used):
+    # A queue of twice the room holding the first ``used`` entries.
+    larger = np.empty(2 * queue.shape[0], dtype=queue.dtype)
+    larger[:used] = queue[:used]
+    return larger
+
+
 #: The parts near_border_peaks deals its groups of waves into, to run in parallel.
 _WAVE_PARTS = 16
 
@@ -478,7 +486,9 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     for p in prange(_WAVE_PARTS):
         for q in range(part_start[p], part_start[p + 1]):
             g = groups_by_part[q]
-            queue = np.empty(work[g], dtype=np.int32)
+            # A queue that grows as the wave does: two groups' boxes at once can each be most
+            # of a large open map, and the peak memory is what large maps pay.
+            queue = np.empty(max(min(work[g], 4096), start[g + 1] - start[g]), dtype=np.int32)
             unreached = -2 - flat[seeds[by_group[start[g]]]]
             tail = 0
             for s in range(start[g], start[g + 1]):
@@ -514,6 +524,8 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
                             if state[j] != unreached:
                                 continue
                             state[j] = tag
+                            if tail == queue.shape[0]:
+                                queue = _grown(queue, tail)
                             queue[tail] = j
                             tail += 1
                 step += 1
