@@ -336,13 +336,30 @@ def _grown(queue, used):
     return larger
 
 
+@njit(cache=True, nogil=True)
+def _grouped(keys, n_keys):
+    # A counting sort: the indices of ``keys`` (0 .. n_keys - 1) grouped by key, in their
+    # order within each group, and where each key's group starts (n_keys + 1 entries).
+    start = np.zeros(n_keys + 1, dtype=np.int64)
+    for k in range(keys.shape[0]):
+        start[keys[k] + 1] += 1
+    for key in range(n_keys):
+        start[key + 1] += start[key]
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    fill = start[:-1].copy()
+    for k in range(keys.shape[0]):
+        order[fill[keys[k]]] = k
+        fill[keys[k]] += 1
+    return start, order
+
+
 #: The parts near_border_peaks deals its groups of waves into, to run in parallel.
 _WAVE_PARTS = 16
 
 
 @njit(cache=True, nogil=True)
-def _find(parent, i):
-    # The root of i in a union-find forest, with the path to it compressed.
+def find_root(parent, i):
+    """The root of ``i`` in the union-find forest ``parent``, compressing the path to it."""
     root = i
     while parent[root] != root:
         root = parent[root]
@@ -385,14 +402,14 @@ def _wave_groups(flat, width, height, seeds, reach):
                 other = label * n_tiles + rr * tiles_w + cc
                 v = np.searchsorted(unique, other)
                 if v < unique.shape[0] and unique[v] == other:
-                    a = _find(parent, u)
-                    b = _find(parent, v)
+                    a = find_root(parent, u)
+                    b = find_root(parent, v)
                     if a != b:
                         parent[max(a, b)] = min(a, b)
     group_of_unique = np.full(unique.shape[0], -1, dtype=np.int64)
     n_groups = 0
     for u in range(unique.shape[0]):
-        root = _find(parent, u)
+        root = find_root(parent, u)
         if group_of_unique[root] < 0:
             group_of_unique[root] = n_groups
             n_groups += 1
@@ -435,27 +452,19 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
         return peaks
     group, n_groups = _wave_groups(flat, width, height, seeds, max_steps)
     # seeds by group, in their given order within each; each group's box, reach included
-    start = np.zeros(n_groups + 1, dtype=np.int64)
+    start, by_group = _grouped(group, n_groups)
     low_r = np.full(n_groups, height, dtype=np.int64)
     high_r = np.full(n_groups, -1, dtype=np.int64)
     low_c = np.full(n_groups, width, dtype=np.int64)
     high_c = np.full(n_groups, -1, dtype=np.int64)
     for k in range(m):
         g = group[k]
-        start[g + 1] += 1
         r = seeds[k] // width
         c = seeds[k] - r * width
         low_r[g] = min(low_r[g], r)
         high_r[g] = max(high_r[g], r)
         low_c[g] = min(low_c[g], c)
         high_c[g] = max(high_c[g], c)
-    for g in range(n_groups):
-        start[g + 1] += start[g]
-    by_group = np.empty(m, dtype=np.int64)
-    fill = start[:-1].copy()
-    for k in range(m):
-        by_group[fill[group[k]]] = k
-        fill[group[k]] += 1
     work = np.empty(n_groups, dtype=np.int64)
     for g in range(n_groups):
         rows = min(high_r[g] + max_steps, height - 1) - max(low_r[g] - max_steps, 0) + 1
@@ -466,19 +475,11 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
     # ones. More parts than threads, so that any number of threads shares them evenly.
     part_of = np.empty(n_groups, dtype=np.int64)
     load = np.zeros(_WAVE_PARTS, dtype=np.int64)
-    part_start = np.zeros(_WAVE_PARTS + 1, dtype=np.int64)
     for g in np.argsort(-work, kind="mergesort"):
         p = np.argmin(load)
         part_of[g] = p
         load[p] += work[g]
-        part_start[p + 1] += 1
-    for p in range(_WAVE_PARTS):
-        part_start[p + 1] += part_start[p]
-    groups_by_part = np.empty(n_groups, dtype=np.int64)
-    fill = part_start[:-1].copy()
-    for g in range(n_groups):
-        groups_by_part[fill[part_of[g]]] = g
-        fill[part_of[g]] += 1
+    part_start, groups_by_part = _grouped(part_of, _WAVE_PARTS)
     # state: -2 - label for a labelled cell not yet reached, -1 for none, else 2 * border + side
     state = np.empty(n, dtype=np.int32)
     for i in prange(n):

@@ -19,22 +19,12 @@ corner is a hole touching the shell there.
 import numpy as np
 from numba import njit
 
+from .labels import find_root
+
 # Directions of a boundary edge, counter-clockwise in the map's frame:
 # east (+C), north (-R), west (-C), south (+R).
 _DR = np.array([0, -1, 0, 1], dtype=np.int64)
 _DC = np.array([1, 0, -1, 0], dtype=np.int64)
-
-
-@njit(cache=True, nogil=True)
-def _find(parent, i):
-    root = i
-    while parent[root] != root:
-        root = parent[root]
-    while parent[i] != root:
-        nxt = parent[i]
-        parent[i] = root
-        i = nxt
-    return root
 
 
 @njit(cache=True, nogil=True)
@@ -88,13 +78,13 @@ def label_outlines(labels):
                 continue
             i = r * width + c
             if c + 1 < width and labels[r, c + 1] == v:
-                a = _find(parent, i)
-                b = _find(parent, i + 1)
+                a = find_root(parent, i)
+                b = find_root(parent, i + 1)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
             if r + 1 < height and labels[r + 1, c] == v:
-                a = _find(parent, i)
-                b = _find(parent, i + width)
+                a = find_root(parent, i)
+                b = find_root(parent, i + width)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
     # Boundary edges, one bit per direction at their start corner: east 1,
@@ -140,7 +130,7 @@ def label_outlines(labels):
                 first += 1
             r0, c0 = _owner(start, first, width)
             label = labels[r0, c0]
-            piece = _find(parent, r0 * width + c0)
+            piece = find_root(parent, r0 * width + c0)
             # Follow the boundary, turning left where it can (round the cell
             # on its left), else straight on, else right, until the start edge.
             m = 0

@@ -19,6 +19,8 @@ import heapq
 import numpy as np
 from numba import njit
 
+from .labels import find_root
+
 _SQRT2 = np.sqrt(2.0)
 _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 _NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
@@ -911,18 +913,6 @@ def _octile_to(r, c, target_rows, target_cols, n_targets):
 
 # -- the best achievable clearance ---------------------------------------------
 @njit(cache=True, nogil=True)
-def _find(parent, i):
-    root = i
-    while parent[root] != root:
-        root = parent[root]
-    while parent[i] != root:
-        nxt = parent[i]
-        parent[i] = root
-        i = nxt
-    return root
-
-
-@njit(cache=True, nogil=True)
 def bottleneck_clearances(passable, distance, starts, goals):
     """The max-min clearance over all 8-connected free paths between cell pairs.
 
@@ -971,14 +961,14 @@ def bottleneck_clearances(passable, distance, starts, goals):
                 if 0 <= rr < height and 0 <= cc < width:
                     j = rr * width + cc
                     if joined[j]:
-                        a = _find(parent, i)
-                        b = _find(parent, j)
+                        a = find_root(parent, i)
+                        b = find_root(parent, j)
                         if a != b:
                             parent[max(a, b)] = min(a, b)
             end += 1
         for q in range(m):
             if pending[q] and joined[starts[q]] and joined[goals[q]]:
-                if _find(parent, starts[q]) == _find(parent, goals[q]):
+                if find_root(parent, starts[q]) == find_root(parent, goals[q]):
                     result[q] = level
                     pending[q] = False
         k = end
