@@ -1122,15 +1122,15 @@ def components(mask):
                 above += 1
             other = above
             while other < above_end and start[other] <= stop[k]:
-                a = _find32(parent, k)
-                b = _find32(parent, other)
+                a = find_root(parent, k)
+                b = find_root(parent, other)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
                 other += 1
     label_of = np.empty(n_runs, dtype=np.int32)
     count = 0
     for k in range(n_runs):
-        root = _find32(parent, k)
+        root = find_root(parent, k)
         if root == k:
             count += 1
             label_of[k] = count
@@ -1143,18 +1143,6 @@ def components(mask):
             for c in range(start[k], stop[k]):
                 labels[r, c] = value
     return labels
-
-
-@njit(cache=True, nogil=True)
-def _find32(parent, i):
-    root = i
-    while parent[root] != root:
-        root = parent[root]
-    while parent[i] != root:
-        nxt = parent[i]
-        parent[i] = root
-        i = nxt
-    return root
 
 
 def gaussian_weights(sigma, truncate):
