@@ -102,10 +102,10 @@ def fill_sources(working, mean_shift, labelled, distance, fill):
     -------
     ndarray of int32, shape working.map_shape
     """
-    cells = np.flatnonzero(mean_shift.basin_of_cell >= 0).astype(np.int32)
-    source = np.full(mean_shift.basin_of_cell.shape, -1, dtype=np.int32)
-    source[cells] = cells
+    source = np.arange(mean_shift.basin_of_cell.shape[0], dtype=np.int32)
+    source[mean_shift.basin_of_cell < 0] = -1
     sources = basin_image(working, source, labelled)
+    del source
     if fill:
         fill_free_space(sources, labelled, distance)
     return sources

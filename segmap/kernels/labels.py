@@ -329,14 +329,6 @@ def touching_cells(labels):
 
 
 @njit(cache=True, nogil=True)
-def _grown(queue, used):
-    # A queue of twice the room holding the first ``used`` entries.
-    larger = np.empty(2 * queue.shape[0], dtype=queue.dtype)
-    larger[:used] = queue[:used]
-    return larger
-
-
-@njit(cache=True, nogil=True)
 def _grouped(keys, n_keys):
     # A counting sort: the indices of ``keys`` (0 .. n_keys - 1) grouped by key, in their
     # order within each group, and where each key's group starts (n_keys + 1 entries).
@@ -420,6 +412,50 @@ def _wave_groups(flat, width, height, seeds, reach):
     return group, n_groups
 
 
+@njit(cache=True, nogil=True)
+def _wave(state, distance, peaks, queue, seeds, group, seed_border, seed_side, max_steps):
+    # One group's breadth-first wave for near_border_peaks, from the seeds ``group`` (indices
+    # into ``seeds``, in their order), through the cells of their label not yet reached.
+    height, width = distance.shape
+    unreached = state[seeds[group[0]]]
+    tail = 0
+    for k in group:
+        i = seeds[k]
+        if state[i] == unreached:
+            state[i] = 2 * seed_border[k] + seed_side[k]
+            queue[tail] = i
+            tail += 1
+    head = 0
+    step = 0
+    while head < tail:
+        level_end = tail
+        while head < level_end:
+            i = queue[head]
+            head += 1
+            r = i // width
+            c = i - r * width
+            tag = state[i]
+            border = tag // 2
+            side = tag - 2 * border
+            if distance[r, c] > peaks[border, side]:
+                peaks[border, side] = distance[r, c]
+            if step >= max_steps:
+                continue
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                        continue
+                    j = rr * width + cc
+                    if state[j] != unreached:
+                        continue
+                    state[j] = tag
+                    queue[tail] = j
+                    tail += 1
+        step += 1
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
     """Largest distance within ``max_steps`` cells of each border, on each of its sides.
@@ -470,66 +506,36 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
         rows = min(high_r[g] + max_steps, height - 1) - max(low_r[g] - max_steps, 0) + 1
         cols = min(high_c[g] + max_steps, width - 1) - max(low_c[g] - max_steps, 0) + 1
         work[g] = rows * cols
-    # The groups dealt into parts by the size of their boxes, largest first to the least loaded,
-    # the parts run in parallel: a plain split of the groups would give one thread the large
-    # ones. More parts than threads, so that any number of threads shares them evenly.
-    part_of = np.empty(n_groups, dtype=np.int64)
-    load = np.zeros(_WAVE_PARTS, dtype=np.int64)
-    for g in np.argsort(-work, kind="mergesort"):
-        p = np.argmin(load)
-        part_of[g] = p
-        load[p] += work[g]
-    part_start, groups_by_part = _grouped(part_of, _WAVE_PARTS)
+    # The groups are dealt into parts by the size of their boxes, largest first to the least
+    # loaded, and the parts run in parallel: a plain split of the groups would give one thread
+    # the large ones. More parts than threads, so that any number of threads shares them; two
+    # where the parts' queues would take more than two cells' room per map cell (many large
+    # boxes: each holds at most the map).
+    for parts in (_WAVE_PARTS, 2):
+        part_of = np.empty(n_groups, dtype=np.int64)
+        load = np.zeros(parts, dtype=np.int64)
+        room = np.zeros(parts + 1, dtype=np.int64)  # a part's queue holds its largest box
+        for g in np.argsort(-work, kind="mergesort"):
+            p = np.argmin(load)
+            part_of[g] = p
+            load[p] += work[g]
+            room[p + 1] = max(room[p + 1], work[g])
+        _row_starts(room)
+        if room[parts] <= 2 * n:
+            break
+    part_start, groups_by_part = _grouped(part_of, parts)
+    # One queue for all parts, made here: made by the threads, their queues would stay in the
+    # threads' heaps after the run and add to the next map's peak memory.
+    queue = np.empty(room[parts], dtype=np.int32)
     # state: -2 - label for a labelled cell not yet reached, -1 for none, else 2 * border + side
     state = np.empty(n, dtype=np.int32)
     for i in prange(n):
         state[i] = -2 - flat[i] if flat[i] >= 0 else -1
-    for p in prange(_WAVE_PARTS):
+    for p in prange(parts):
         for q in range(part_start[p], part_start[p + 1]):
             g = groups_by_part[q]
-            # A queue that grows as the wave does: two groups' boxes at once can each be most
-            # of a large open map, and the peak memory is what large maps pay.
-            queue = np.empty(max(min(work[g], 4096), start[g + 1] - start[g]), dtype=np.int32)
-            unreached = -2 - flat[seeds[by_group[start[g]]]]
-            tail = 0
-            for s in range(start[g], start[g + 1]):
-                k = by_group[s]
-                i = seeds[k]
-                if state[i] == unreached:
-                    state[i] = 2 * seed_border[k] + seed_side[k]
-                    queue[tail] = i
-                    tail += 1
-            head = 0
-            step = 0
-            while head < tail:
-                level_end = tail
-                while head < level_end:
-                    i = queue[head]
-                    head += 1
-                    r = i // width
-                    c = i - r * width
-                    tag = state[i]
-                    border = tag // 2
-                    side = tag - 2 * border
-                    if distance[r, c] > peaks[border, side]:
-                        peaks[border, side] = distance[r, c]
-                    if step >= max_steps:
-                        continue
-                    for dr in range(-1, 2):
-                        for dc in range(-1, 2):
-                            rr = r + dr
-                            cc = c + dc
-                            if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                                continue
-                            j = rr * width + cc
-                            if state[j] != unreached:
-                                continue
-                            state[j] = tag
-                            if tail == queue.shape[0]:
-                                queue = _grown(queue, tail)
-                            queue[tail] = j
-                            tail += 1
-                step += 1
+            _wave(state, distance, peaks, queue[room[p]:room[p + 1]], seeds,
+                  by_group[start[g]:start[g + 1]], seed_border, seed_side, max_steps)
     return peaks
 
 
