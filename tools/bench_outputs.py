@@ -42,6 +42,7 @@ CONFIG = ROOT / "configs" / "default.yaml"
 sys.path.insert(0, str(ROOT))
 
 from segmap import writers  # noqa: E402
+from segmap.allocator import keep_freed_memory  # noqa: E402
 from segmap.api import segment  # noqa: E402
 from segmap.errors import SegmapError  # noqa: E402
 from segmap.grid import UNKNOWN  # noqa: E402
@@ -216,6 +217,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    keep_freed_memory()  # as in a segmap process
     paths = sorted(BENCHMARK.glob("*.png")) if BENCHMARK.is_dir() else []
     if not paths:
         print("bench_outputs: no benchmark maps (../shared absent); nothing measured")

@@ -11,7 +11,10 @@ reports, the tests assert).
 How each map is measured:
 
 * the worker process first segments two small maps, so the numba kernels
-  are compiled or loaded from their cache before the clock starts;
+  are compiled or loaded from their cache before the clock starts, and has
+  the C allocator keep freed memory as the ``segmap`` command does
+  (:func:`segmap.allocator.keep_freed_memory`; ``--system-allocator``
+  leaves it as it is);
 * time: wall seconds around ``segment()``, the best of 3 runs up to 1.5 Mpx,
   2 up to 6 Mpx, 1 above (and no further run once one took 10 s); the
   per-stage split is that run's ``Segmentation.timings``;
@@ -104,9 +107,18 @@ def _emit(**record):
     print(json.dumps(record), flush=True)
 
 
-def worker(map_path, repeats):
-    """Segment ``map_path`` ``repeats`` times, printing one JSON line per event."""
+def worker(map_path, repeats, system_allocator=False):
+    """Segment ``map_path`` ``repeats`` times, printing one JSON line per event.
+
+    The C allocator keeps freed memory as in a ``segmap`` process
+    (:func:`segmap.allocator.keep_freed_memory`), unless ``system_allocator``.
+    """
     import gc
+
+    from segmap.allocator import keep_freed_memory
+
+    if not system_allocator:
+        keep_freed_memory()
 
     from segmap.api import segment
     from segmap.errors import SegmapError
@@ -160,14 +172,14 @@ def _stop(process):
     process.wait()
 
 
-def measure(map_path, repeats, timeout):
+def measure(map_path, repeats, timeout, system_allocator=False):
     """Run a worker on ``map_path``; returns a result dict (``status`` ok, timeout or error)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else []))}
     with tempfile.TemporaryFile("w+") as errors:
         process = subprocess.Popen(
             [sys.executable, str(Path(__file__).resolve()), "--worker", str(map_path),
-             "--repeats", str(repeats)],
+             "--repeats", str(repeats)] + (["--system-allocator"] if system_allocator else []),
             stdout=subprocess.PIPE, stderr=errors, text=True, cwd=ROOT, env=env,
             start_new_session=True)
         lines = queue.Queue()
@@ -521,16 +533,22 @@ def main(argv=None):
     parser.add_argument("--json", type=Path, help="write the results as JSON here")
     parser.add_argument("--maps-dir", type=Path,
                         help="write the synthetic maps here (ROS yaml + png) and keep them")
+    parser.add_argument("--system-allocator", action="store_true",
+                        help="leave the C allocator as it is, as a program using the library "
+                             "that does not call segmap.allocator.keep_freed_memory (the segmap "
+                             "command does)")
     parser.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--repeats", type=int, default=1, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        worker(args.worker, args.repeats)
+        worker(args.worker, args.repeats, args.system_allocator)
         return 0
 
     sizes = sorted(set(args.sizes))
     print(f"segment() scaling, config {CONFIG.name if CONFIG.exists() else 'defaults'}, "
-          f"{os.cpu_count()} cores, time limit {args.timeout:g} s per map; each map in a fresh, "
+          f"{os.cpu_count()} cores, time limit {args.timeout:g} s per map, C allocator "
+          f"{'as the system has it' if args.system_allocator else 'as segmap sets it'}; "
+          "each map in a fresh, "
           "warmed-up process")
     load_before = _load_average()
     rows = []
@@ -550,7 +568,8 @@ def main(argv=None):
                     cells = synthetic_families.FAMILIES[family](side)
                     yaml = synthetic_families.write_ros_map(cells, folder, name)
                     del cells
-                    row.update(measure(yaml, repeats_for(side * side), args.timeout))
+                    row.update(measure(yaml, repeats_for(side * side), args.timeout,
+                                       args.system_allocator))
                     stopped = row["status"] == "timeout"
                 rows.append(row)
                 print(f"  {name}: {_seconds_text(row)}", flush=True)
@@ -565,7 +584,7 @@ def main(argv=None):
                 cells = shape[0] * shape[1]
                 row = {"family": "real", "side": None, "name": yaml.parent.name, "cells": cells,
                        "shape": shape}
-                row.update(measure(yaml, repeats_for(cells), args.timeout))
+                row.update(measure(yaml, repeats_for(cells), args.timeout, args.system_allocator))
                 rows.append(row)
                 print(f"  {row['name']}: {_seconds_text(row)}", flush=True)
 

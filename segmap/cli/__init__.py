@@ -11,6 +11,7 @@ import sys
 
 import click
 
+from ..allocator import keep_freed_memory
 from ..errors import SegmapError
 
 EXIT_BAD_INPUT = 2
@@ -63,7 +64,9 @@ class LazyGroup(click.Group):
         and SciPy's objects live as long as the process, and the collections
         that kept traversing them during imports and again at shutdown cost
         about 0.1 s and 0.2 s of every warm ``segmap segment`` run on
-        Freiburg101. The heap is frozen again as the process ends. atexit
+        Freiburg101. The heap is frozen again as the process ends. The C
+        allocator keeps freed memory for the next large arrays
+        (:func:`segmap.allocator.keep_freed_memory`). atexit
         handlers, flushing and the exit code are as before. Given ``args``
         (as click's test runner does), or outside standalone mode, the
         collector is left alone.
@@ -71,6 +74,7 @@ class LazyGroup(click.Group):
         if args is not None or not kwargs.get("standalone_mode", True):
             return super().main(args, **kwargs)
         self._entry_point = True
+        keep_freed_memory()
         gc.disable()
         try:
             return super().main(args, **kwargs)
