@@ -176,7 +176,10 @@ def _reference_border_peaks(labels, distance, seeds, seed_border, seed_side, n_b
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_near_border_peaks_is_one_wave_over_all_labels_on_any_number_of_threads(seed):
+# Reaches of a few cells give many groups of waves per label; one longer than the map gives
+# every wave a box of the whole map, so the groups share two parts instead of sixteen.
+@pytest.mark.parametrize("reach", [2, 7, 60])
+def test_near_border_peaks_is_one_wave_over_all_labels_on_any_number_of_threads(seed, reach):
     import numba
     from scipy import ndimage
 
@@ -190,7 +193,7 @@ def test_near_border_peaks_is_one_wave_over_all_labels_on_any_number_of_threads(
     lo, hi = np.minimum(own, others), np.maximum(own, others)
     _, border = np.unique(lo * 100 + hi, return_inverse=True)
     side = (own != lo).astype(np.int64)
-    args = (labels, distance, cells, border.astype(np.int64), side, int(border.max()) + 1, 7)
+    args = (labels, distance, cells, border.astype(np.int64), side, int(border.max()) + 1, reach)
     expected = _reference_border_peaks(*args)
     threads = numba.get_num_threads()
     try:

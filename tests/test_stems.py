@@ -116,6 +116,15 @@ def test_map_cells_of_a_stem_cell_left_without_a_basin_are_filled_from_around_th
     assert np.all(unfilled[came_from_lost] == -1)
 
 
+def test_a_rerun_that_gives_a_basin_to_a_cell_without_one_fills_anew():
+    working, before, after, passable, distance, sources = _rerun_corridor()
+    covered = before.basin_of_cell >= 0
+    covered[np.flatnonzero(covered)[len(np.flatnonzero(covered)) // 2]] = False  # had none
+    fresh = basin_labels_of(after, fill_sources(working, after, passable, distance, True))
+    assert np.array_equal(
+        stem_basin_labels(working, after, sources, covered, passable, distance, True), fresh)
+
+
 def test_narrow_stems_needs_a_wide_body_a_large_part_and_an_elongated_one():
     regions = np.full((60, 120), -1, dtype=np.int64)
     regions[5:55, 5:55] = 0          # a 50 x 50 body

@@ -524,8 +524,7 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
         if room[parts] <= 2 * n:
             break
     part_start, groups_by_part = _grouped(part_of, parts)
-    # One queue for all parts, made here: made by the threads, their queues would stay in the
-    # threads' heaps after the run and add to the next map's peak memory.
+    # One queue for all parts, made once, rather than one per group inside the parallel loop.
     queue = np.empty(room[parts], dtype=np.int32)
     # state: -2 - label for a labelled cell not yet reached, -1 for none, else 2 * border + side
     state = np.empty(n, dtype=np.int32)
