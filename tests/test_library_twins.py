@@ -11,7 +11,8 @@ from scipy.spatial import ConvexHull
 
 from segmap.clearance import GAUSSIAN_TRUNCATE, pool
 from segmap.geometry import convex_hull
-from segmap.kernels.labels import components, gaussian_smooth, inscribed_radii
+from segmap.kernels.labels import (components, gaussian_smooth, inscribed_radii,
+                                   largest_piece_of_each_label)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -32,6 +33,21 @@ def test_components_are_scipys_eight_connected_labels(seed, density, shape):
     mask = np.random.default_rng(seed).random(shape) < density
     expected, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     assert np.array_equal(components(mask), expected)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("block", [1, 3])
+def test_largest_pieces_are_each_labels_largest_scipy_component(seed, block):
+    rng = np.random.default_rng(seed)
+    labels = rng.integers(-1, 5, (30, 40)).astype(np.int32)
+    labels = np.repeat(np.repeat(labels, block, axis=0), block, axis=1)[:70, :95]
+    expected = np.zeros(labels.shape, dtype=bool)
+    for label in range(1, 5):
+        pieces, count = ndimage.label(labels == label, structure=np.ones((3, 3), dtype=bool))
+        if count:
+            sizes = np.bincount(pieces.ravel())[1:]
+            expected |= pieces == 1 + int(np.argmax(sizes))  # ties: the first in raster order
+    assert np.array_equal(largest_piece_of_each_label(labels), expected)
 
 
 @pytest.mark.parametrize("seed", range(4))
