@@ -11,7 +11,7 @@ from scipy.spatial import ConvexHull
 
 from segmap.clearance import GAUSSIAN_TRUNCATE, pool
 from segmap.geometry import convex_hull
-from segmap.kernels.labels import (components, gaussian_smooth, inscribed_radii,
+from segmap.kernels.labels import (components, gaussian_smooth, inscribed_radii, label_pieces,
                                    largest_piece_of_each_label)
 
 
@@ -48,6 +48,23 @@ def test_largest_pieces_are_each_labels_largest_scipy_component(seed, block):
             sizes = np.bincount(pieces.ravel())[1:]
             expected |= pieces == 1 + int(np.argmax(sizes))  # ties: the first in raster order
     assert np.array_equal(largest_piece_of_each_label(labels), expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_label_pieces_are_scipys_components_of_each_label_numbered_in_raster_order(seed):
+    labels = np.random.default_rng(seed).integers(-1, 4, (50, 65)).astype(np.int32)
+    pieces, count = label_pieces(labels)
+    expected = np.zeros(labels.shape, dtype=np.int64)
+    for label in range(4):  # 0 is a label; below 0, none
+        each, n = ndimage.label(labels == label, structure=np.ones((3, 3), dtype=bool))
+        expected[each > 0] = each[each > 0] + 1000 * (label + 1)
+    # the same pieces, numbered by their first cell in raster order
+    _, first = np.unique(expected.ravel(), return_index=True)
+    order = np.argsort(first[1:])
+    renumber = np.zeros(expected.max() + 1, dtype=np.int64)
+    renumber[np.unique(expected)[1:][order]] = np.arange(1, order.size + 1)
+    assert count == order.size
+    assert np.array_equal(pieces, renumber[expected])
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -743,39 +743,10 @@ def label_pieces(labels):
     """8-connected pieces of equal label: each cell's piece (1..n) and the count.
 
     Cells below 0 belong to no piece (0). Pieces are numbered in the raster
-    order of their first cell.
+    order of their first cell; found as :func:`components` finds them, over
+    the rows' runs of one label.
     """
-    height, width = labels.shape
-    n = height * width
-    flat = labels.ravel()
-    piece = np.zeros(n, dtype=np.int32)
-    queue = np.empty(n, dtype=np.int32)
-    count = 0
-    for start in range(n):
-        if flat[start] < 0 or piece[start] != 0:
-            continue
-        count += 1
-        a = flat[start]
-        piece[start] = count
-        queue[0] = start
-        head = 0
-        tail = 1
-        while head < tail:
-            i = queue[head]
-            head += 1
-            r = i // width
-            c = i - r * width
-            for dr in range(-1, 2):
-                for dc in range(-1, 2):
-                    rr = r + dr
-                    cc = c + dc
-                    if 0 <= rr < height and 0 <= cc < width:
-                        j = rr * width + cc
-                        if piece[j] == 0 and flat[j] == a:
-                            piece[j] = count
-                            queue[tail] = j
-                            tail += 1
-    return piece.reshape(height, width), count
+    return _numbered_pieces(labels, 0)
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -976,7 +947,7 @@ def largest_piece_of_each_label(labels):
     faster than a breadth-first walk over the cells on a 16 Mpx map.
     """
     height, width = labels.shape
-    row_first, start, stop, label = _runs(labels)
+    row_first, start, stop, label = _runs(labels, 1)
     parent = _joined_runs(row_first, start, stop, label)
     n_runs = row_first[height]
     size = np.zeros(n_runs, dtype=np.int64)
@@ -1057,17 +1028,17 @@ def large_pieces(mask, min_cells):
 
 
 @njit(cache=True, nogil=True)
-def _runs(labels):
-    # The rows' runs of one label above 0 (of True cells, for a mask): where each row's runs
-    # start in the lists (height + 1 entries), and each run's first column, end (exclusive)
-    # and label.
+def _runs(labels, lowest):
+    # The rows' runs of one label of at least ``lowest`` (of True cells, for a mask and 1):
+    # where each row's runs start in the lists (height + 1 entries), and each run's first
+    # column, end (exclusive) and label.
     height, width = labels.shape
     row_first = np.zeros(height + 1, dtype=np.int64)
     for r in range(height):
         count = 0
         previous = 0
         for c in range(width):
-            a = np.int64(labels[r, c])
+            a = np.int64(labels[r, c]) - lowest + 1
             if a > 0 and a != previous:
                 count += 1
             previous = a if a > 0 else 0
@@ -1080,7 +1051,7 @@ def _runs(labels):
         k = row_first[r]
         previous = 0
         for c in range(width):
-            a = np.int64(labels[r, c])
+            a = np.int64(labels[r, c]) - lowest + 1
             if a > 0 and a != previous:
                 if previous > 0:
                     stop[k] = c
@@ -1121,6 +1092,32 @@ def _joined_runs(row_first, start, stop, label):
 
 
 @njit(cache=True, nogil=True)
+def _numbered_pieces(labels, lowest):
+    # The 8-connected pieces of one label of at least ``lowest``: each cell's piece, 1, 2, ...
+    # in raster order of the pieces' first cells (0 for none), and their number.
+    height, width = labels.shape
+    row_first, start, stop, label = _runs(labels, lowest)
+    parent = _joined_runs(row_first, start, stop, label)
+    n_runs = row_first[height]
+    number = np.empty(n_runs, dtype=np.int32)
+    count = 0
+    for k in range(n_runs):
+        root = find_root(parent, k)
+        if root == k:
+            count += 1
+            number[k] = count
+        else:
+            number[k] = number[root]
+    pieces = np.zeros((height, width), dtype=np.int32)
+    for r in range(height):
+        for k in range(row_first[r], row_first[r + 1]):
+            value = number[k]
+            for c in range(start[k], stop[k]):
+                pieces[r, c] = value
+    return pieces, count
+
+
+@njit(cache=True, nogil=True)
 def components(mask):
     """The 8-connected components of the True cells: 1, 2, ... in raster
     order of their first cell, 0 on the other cells.
@@ -1132,26 +1129,7 @@ def components(mask):
     Not parallel: the planner calls it on the outputs' thread while the next
     map's kernels run (:func:`segmap.pipeline.segment_maps`).
     """
-    height, width = mask.shape
-    row_first, start, stop, label = _runs(mask)
-    parent = _joined_runs(row_first, start, stop, label)
-    n_runs = row_first[height]
-    label_of = np.empty(n_runs, dtype=np.int32)
-    count = 0
-    for k in range(n_runs):
-        root = find_root(parent, k)
-        if root == k:
-            count += 1
-            label_of[k] = count
-        else:
-            label_of[k] = label_of[root]
-    labels = np.zeros((height, width), dtype=np.int32)
-    for r in range(height):
-        for k in range(row_first[r], row_first[r + 1]):
-            value = label_of[k]
-            for c in range(start[k], stop[k]):
-                labels[r, c] = value
-    return labels
+    return _numbered_pieces(mask, 1)[0]
 
 
 def gaussian_weights(sigma, truncate):
