@@ -217,29 +217,48 @@ def border_saddles(labels, distance):
 
 
 @njit(cache=True, nogil=True)
-def _row_border_cells(labels, r, cells, others, at, write):
-    # Row r's part of border_cells, written from ``at`` if ``write``; returns its count.
+def _mark_touching(labels, r, marked):
+    # Marks both cells of each pair of 8-neighbours with different labels (both >= 0) whose
+    # first cell in raster order is in row r: every cell that touches another label is one.
     height, width = labels.shape
-    n = 0
     for c in range(width):
         a = labels[r, c]
         if a < 0:
             continue
-        other = -1
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                rr = r + dr
-                cc = c + dc
-                if rr < 0 or rr >= height or cc < 0 or cc >= width:
-                    continue
-                b = labels[rr, cc]
-                if b >= 0 and b != a and (other < 0 or b < other):
-                    other = b
-        if other >= 0:
-            if write:
-                cells[at + n] = r * width + c
-                others[at + n] = other
-            n += 1
+        for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+            rr = r + dr
+            cc = c + dc
+            if rr >= height or cc < 0 or cc >= width:
+                continue
+            b = labels[rr, cc]
+            if b >= 0 and b != a:
+                marked[r, c] = True
+                marked[rr, cc] = True
+
+
+@njit(cache=True, nogil=True)
+def _row_border_cells(labels, marked, r, cells, others, at, write):
+    # Row r's part of border_cells, written from ``at`` if ``write``; returns its count.
+    height, width = labels.shape
+    n = 0
+    for c in range(width):
+        if not marked[r, c]:
+            continue
+        if write:
+            a = labels[r, c]
+            other = -1
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                        continue
+                    b = labels[rr, cc]
+                    if b >= 0 and b != a and (other < 0 or b < other):
+                        other = b
+            cells[at + n] = r * width + c
+            others[at + n] = other
+        n += 1
     return n
 
 
@@ -248,19 +267,27 @@ def border_cells(labels):
     """Cells of a label (>= 0) that touch another label: their flat index and the other label.
 
     A cell touching several other labels is listed once, with the smallest;
-    the cells come in raster order.
+    the cells come in raster order. The cells are first marked from the
+    pairs of touching cells (four neighbours per cell, not eight), and only
+    the marked ones look for their smallest other label.
     """
-    height = labels.shape[0]
+    height, width = labels.shape
+    marked = np.zeros((height, width), dtype=np.bool_)
+    # A row marks itself and the row below: even rows, then odd ones, never write the same cell.
+    for phase in range(2):
+        for half in prange((height - phase + 1) // 2):
+            _mark_touching(labels, np.int64(2 * half + phase), marked)
     starts = np.zeros(height + 1, dtype=np.int64)
     cells = np.empty(0, dtype=np.int64)
     others = np.empty(0, dtype=np.int64)
     for row in prange(height):
-        starts[row + 1] = _row_border_cells(labels, np.int64(row), cells, others, 0, False)
+        starts[row + 1] = _row_border_cells(labels, marked, np.int64(row), cells, others, 0,
+                                            False)
     _row_starts(starts)
     cells = np.empty(starts[height], dtype=np.int64)
     others = np.empty(starts[height], dtype=np.int64)
     for row in prange(height):
-        _row_border_cells(labels, np.int64(row), cells, others, starts[row], True)
+        _row_border_cells(labels, marked, np.int64(row), cells, others, starts[row], True)
     return cells, others
 
 
