@@ -18,11 +18,11 @@ region crossings and edge paths) and :mod:`segmap.borders`.
 """
 
 import io
-import json
 
 import numpy as np
 
 from .kernels.outlines import label_outlines
+from .jsontext import dumps_with_raw, json_bytes, placeholder, point_list_texts
 from .paths import DECIMALS, Planner
 
 #: Node attributes of the region graph, with their GraphML types.
@@ -178,10 +178,27 @@ def region_outlines(labels, grid):
         each ring an ``(n, 2)`` array of world ``(x, y)`` closed by repeating
         its first point (RFC 7946).
     """
+    rings, starts, ring_label, ring_piece = _closed_rings(labels, grid)
+    return _by_region(ring_label, ring_piece,
+                      [rings[a:b] for a, b in zip(starts[:-1].tolist(), starts[1:].tolist())])
+
+
+def _by_region(ring_label, ring_piece, rings):
+    # Region id -> its polygons (one per piece, in order), each a list of its rings.
+    outlines = {}
+    for label, piece, ring in zip(ring_label.tolist(), ring_piece.tolist(), rings):
+        outlines.setdefault(label, {}).setdefault(piece, []).append(ring)
+    return {label: list(pieces.values()) for label, pieces in outlines.items()}
+
+
+def _closed_rings(labels, grid):
+    # The rings of region_outlines in their order (by region, by piece, the
+    # exterior first), closed, one after another in world (x, y): the rings,
+    # their starts (one more than rings), and each ring's region and piece.
     corners, starts, ring_label, ring_piece, ring_area = label_outlines(
         np.ascontiguousarray(labels))
     if ring_label.size == 0:
-        return {}
+        return np.zeros((0, 2)), np.zeros(1, dtype=np.int64), ring_label, ring_piece
     ox, oy, yaw = grid.origin
     height = grid.shape[0]
     cos, sin, res = np.cos(yaw) * grid.resolution, np.sin(yaw) * grid.resolution, grid.resolution
@@ -189,16 +206,18 @@ def region_outlines(labels, grid):
     rows, cols = corners[:, 0].astype(np.float64), corners[:, 1].astype(np.float64)
     x = cos * cols + sin * rows + (ox - np.sin(yaw) * height * res)
     y = sin * cols - cos * rows + (oy + np.cos(yaw) * height * res)
-    xy = np.stack([x, y], axis=1)
     # Per region, per piece (first cell), the exterior first and holes in order.
     order = np.lexsort((np.arange(ring_label.size), ring_area <= 0, ring_piece, ring_label))
-    outlines = {}
-    for k in order.tolist():
-        ring = xy[starts[k]:starts[k + 1]]
-        ring = np.concatenate([ring, ring[:1]])
-        polygons = outlines.setdefault(int(ring_label[k]), {})
-        polygons.setdefault(int(ring_piece[k]), []).append(ring)
-    return {label: list(pieces.values()) for label, pieces in outlines.items()}
+    starts = np.asarray(starts, dtype=np.int64)
+    sizes = starts[1:][order] - starts[:-1][order]
+    # Each ring's corners and then its first corner again.
+    out_starts = np.zeros(order.size + 1, dtype=np.int64)
+    np.cumsum(sizes + 1, out=out_starts[1:])
+    source = np.repeat(starts[:-1][order] - out_starts[:-1], sizes + 1) + np.arange(out_starts[-1])
+    last = out_starts[1:] - 1
+    source[last] = starts[:-1][order]
+    rings = np.stack([x[source], y[source]], axis=1)
+    return rings, out_starts, ring_label[order], ring_piece[order]
 
 
 def region_polygons(labels, grid):
@@ -228,14 +247,42 @@ def regions_geojson(segmentation):
         if polygons is not None:
             coordinates = [[np.round(ring, DECIMALS).tolist() for ring in rings]
                            for rings in polygons]
-            geometry = ({"type": "Polygon", "coordinates": coordinates[0]}
-                        if len(coordinates) == 1 else
-                        {"type": "MultiPolygon", "coordinates": coordinates})
-        features.append({"type": "Feature", "id": int(region.id),
-                         "properties": node_attributes(region), "geometry": geometry})
+            geometry = {"type": _geometry_type(coordinates),
+                        "coordinates": coordinates[0] if len(coordinates) == 1 else coordinates}
+        features.append(_feature(region, geometry))
     return {"type": "FeatureCollection", "frame_id": "map", "features": features}
 
 
+def _geometry_type(polygons):
+    return "Polygon" if len(polygons) == 1 else "MultiPolygon"
+
+
+def _feature(region, geometry):
+    return {"type": "Feature", "id": int(region.id), "properties": node_attributes(region),
+            "geometry": geometry}
+
+
 def geojson_bytes(segmentation):
-    """``regions.geojson`` as UTF-8 bytes."""
-    return (json.dumps(regions_geojson(segmentation), allow_nan=False) + "\n").encode("utf-8")
+    """``regions.geojson`` as UTF-8 bytes: ``json.dumps`` of :func:`regions_geojson`.
+
+    The coordinates' text comes from :mod:`segmap.jsontext` (the same
+    characters), not from Python lists of floats, which on a large map cost
+    most of the file's time.
+    """
+    rings, starts, ring_label, ring_piece = _closed_rings(segmentation.labels, segmentation.grid)
+    texts = point_list_texts(rings, starts, DECIMALS)
+    if texts is None:  # a coordinate beyond what the kernel spells: json writes every one
+        return json_bytes(regions_geojson(segmentation))
+    outlines = _by_region(ring_label, ring_piece, texts)
+    raw, features = [], []
+    for region in segmentation.regions:
+        polygons = outlines.get(region.id)
+        geometry = None
+        if polygons is not None:
+            coordinates = ["[" + ", ".join(rings) + "]" for rings in polygons]
+            raw.append(coordinates[0] if len(coordinates) == 1 else
+                       "[" + ", ".join(coordinates) + "]")
+            geometry = {"type": _geometry_type(polygons), "coordinates": placeholder(len(raw) - 1)}
+        features.append(_feature(region, geometry))
+    return dumps_with_raw({"type": "FeatureCollection", "frame_id": "map", "features": features},
+                          raw)

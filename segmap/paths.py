@@ -53,6 +53,7 @@ from .clearance import known_part
 from .errors import SegmapError
 from .grid import FREE, OCCUPIED
 from .io import image_origin
+from .jsontext import dumps_with_raw, json_bytes, placeholder, point_list_texts
 from .kernels.labels import components
 from .kernels.paths import (ascent_of, chain_measures, descent_field, drop_collinear,
                             point_clearances, point_components, polyline_clearances,
@@ -868,23 +869,43 @@ def representative_basins(segmentation):
 def paths_record(segmentation, planner=None):
     """The content of ``paths.json``: every region edge's path in world metres."""
     planner = planner or Planner.from_segmentation(segmentation)
-    grid = segmentation.grid
-    edges = []
-    for crossing in planner.region_crossings():
-        path = planner.region_edge_path(crossing["a"], crossing["b"])
-        edges.append({"from": crossing["a"], "to": crossing["b"],
-                      "length_m": round(path.length_m, DECIMALS),
-                      "min_clearance_m": round(path.min_clearance_m, DECIMALS),
-                      "poses": _rounded_poses(path.poses)})
+    edges = [_edge_record(crossing, path, _rounded_poses(path.poses))
+             for crossing, path in _edge_paths(planner)]
+    return _paths_file(segmentation.grid, edges)
+
+
+def _edge_paths(planner):
+    return [(crossing, planner.region_edge_path(crossing["a"], crossing["b"]))
+            for crossing in planner.region_crossings()]
+
+
+def _edge_record(crossing, path, poses):
+    return {"from": crossing["a"], "to": crossing["b"],
+            "length_m": round(path.length_m, DECIMALS),
+            "min_clearance_m": round(path.min_clearance_m, DECIMALS), "poses": poses}
+
+
+def _paths_file(grid, edges):
     # The map's own origin (of the uncropped image), as segmentation.json has it.
     return {"frame_id": "map", "resolution": grid.resolution,
             "origin": [round(float(v), 9) for v in image_origin(grid)], "edges": edges}
 
 
 def paths_json_bytes(segmentation, planner=None):
-    """``paths.json`` as UTF-8 bytes."""
-    record = paths_record(segmentation, planner)
-    return (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
+    """``paths.json`` as UTF-8 bytes: ``json.dumps`` of :func:`paths_record`, the poses' text
+    written by :mod:`segmap.jsontext`."""
+    planner = planner or Planner.from_segmentation(segmentation)
+    paths = _edge_paths(planner)
+    poses = [np.asarray(path.poses, dtype=np.float64).reshape(-1, 2) for _, path in paths]
+    starts = np.zeros(len(poses) + 1, dtype=np.int64)
+    np.cumsum([p.shape[0] for p in poses], out=starts[1:])
+    texts = point_list_texts(np.concatenate(poses) if poses else np.zeros((0, 2)), starts,
+                             DECIMALS)
+    if texts is None:  # a pose beyond what the kernel spells: json writes every one
+        return json_bytes(paths_record(segmentation, planner))
+    edges = [_edge_record(crossing, path, placeholder(k))
+             for k, (crossing, path) in enumerate(paths)]
+    return dumps_with_raw(_paths_file(segmentation.grid, edges), texts)
 
 
 # -- routing.npz: what `segmap path --segmentation` needs ------------------------------
