@@ -17,9 +17,9 @@ the images encoded on another thread while the planner is built
 import heapq
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .labels import find_root
+from .labels import _row_starts, find_root
 
 _SQRT2 = np.sqrt(2.0)
 _NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
@@ -369,6 +369,31 @@ def shared_tail(a, b):
 
 # -- searches over map cells --------------------------------------------------
 @njit(cache=True, nogil=True)
+def _seed_row(basin_labels, passable, seed_basin, working_col, base, r, basin, slot, at, alive,
+              cells, labels, write):
+    # Row r of descent_field's first pass: without ``write``, each cell's
+    # seed basin (-1 off the seeds) and no slot, and the row's count of open
+    # cells; with it, the open cells' slots from ``at``, their cells and labels.
+    width = passable.shape[1]
+    n = 0
+    for c in range(width):
+        i = r * width + c
+        b = basin_labels[r, c]
+        free = passable[r, c]
+        is_seed = free and b >= 0 and seed_basin[base + working_col[c]] == b
+        if not write:
+            basin[i] = b if is_seed else -1
+            slot[i] = -1
+        if free and not is_seed:
+            if write:
+                slot[i] = at + n
+                cells[at + n] = i
+                labels[at + n] = b if b >= 0 and alive[b] else -1
+            n += 1
+    return n
+
+
+@njit(cache=True, nogil=True, parallel=True)
 def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance, factor,
                   working_width):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
@@ -439,29 +464,28 @@ def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance,
         b = basin_of_cell[w]
         if b >= 0 and steps[w] >= 0 and alive[b]:
             seed_basin[w] = b
-    # One pass over the map; the open cells' arrays are sized for every cell, and
-    # only the pages the open cells reach are ever touched.
+    # Rows in parallel, twice: each row's open cells counted, then numbered
+    # from where the row's stretch starts, so the open cells come in raster
+    # order on any number of threads.
     basin = np.empty(n, dtype=np.int32)
     slot = np.empty(n, dtype=np.int32)
-    all_cells = np.empty(n, dtype=np.int64)
-    all_labels = np.empty(n, dtype=np.int32)
-    n_open = 0
-    for r in range(height):
-        base = (r // factor) * working_width
-        for c in range(width):
-            i = r * width + c
-            b = basin_labels[r, c]
-            free = passable[r, c]
-            is_seed = free and b >= 0 and seed_basin[base + c // factor] == b
-            basin[i] = b if is_seed else -1
-            slot[i] = -1
-            if free and not is_seed:
-                slot[i] = n_open
-                all_cells[n_open] = i
-                all_labels[n_open] = b if b >= 0 and alive[b] else -1
-                n_open += 1
-    cells = all_cells[:n_open].copy()
-    labels = all_labels[:n_open].copy()
+    working_col = np.empty(width, dtype=np.int64)
+    for c in range(width):
+        working_col[c] = c // factor
+    starts = np.zeros(height + 1, dtype=np.int64)
+    for r in prange(height):
+        starts[r + 1] = _seed_row(basin_labels, passable, seed_basin, working_col,
+                                  (r // factor) * working_width, r, basin, slot, 0, alive,
+                                  basin, basin, False)
+    _row_starts(starts)
+    n_open = starts[height]
+    cells = np.empty(n_open, dtype=np.int64)
+    labels = np.empty(n_open, dtype=np.int32)
+    for r in prange(height):
+        if starts[r + 1] > starts[r]:
+            _seed_row(basin_labels, passable, seed_basin, working_col,
+                      (r // factor) * working_width, r, basin, slot, starts[r], alive, cells,
+                      labels, True)
     parent = np.full(n_open, -1, dtype=np.int64)
     root = np.full(n_open, -1, dtype=np.int64)
     length = np.full(n_open, np.inf)
