@@ -4,7 +4,7 @@
 import threading
 import time
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
@@ -15,7 +15,7 @@ from .api import segment
 from .clearance import known_part
 from .errors import SegmapError
 from .io import load_map, map_files
-from .kernels.labels import distance_to_false
+from .threads import kernels_run_side_by_side
 from .writers import write_segmentation
 
 #: Maps of at most this many cells are segmented side by side, one core each, when a run has
@@ -77,10 +77,12 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
     With several maps and several cores, maps of at most
     :data:`SHARED_CORE_CELLS` cells are segmented side by side, each on one
     core (as many at once as there are cores), and a larger map waits for
-    every core; the maps with the largest files start first. Otherwise (one map or one core, or a numba threading layer that
-    cannot run kernels from two threads at once) the maps are segmented one
+    every core; the maps with the largest files start first. Otherwise (one
+    map or one core, or a numba threading layer that cannot run kernels from
+    two threads at once: :mod:`segmap.threads`) the maps are segmented one
     after another, each one's outputs written on a second thread while the
-    next is segmented. The outputs of a map are the same either way.
+    next is segmented, or after it where the layer cannot. The outputs of a
+    map are the same either way.
 
     Parameters
     ----------
@@ -97,7 +99,7 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
     """
     jobs = list(jobs)
     cores = numba.get_num_threads()
-    if len(jobs) > 1 and cores > 1 and _kernels_run_side_by_side():
+    if len(jobs) > 1 and cores > 1 and kernels_run_side_by_side():
         yield from _side_by_side(jobs, params, load_options, include_timings, cores)
         return
 
@@ -110,7 +112,9 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
         return map_path, folder, {"input": str(map_path), "output": str(folder),
                                   "regions": regions, "seconds": time.perf_counter() - start}
 
-    with ThreadPoolExecutor(max_workers=1) as writer:
+    # The writing overlaps the next map's segmentation only where kernels may run side by side.
+    with ThreadPoolExecutor(max_workers=1) if kernels_run_side_by_side() else _InThisThread() \
+            as writer:
         pending = None
         for map_path, folder in jobs:
             start = time.perf_counter()
@@ -133,12 +137,22 @@ def segment_maps(jobs, params, load_options=None, include_timings=True):
             yield finished(pending)
 
 
-def _kernels_run_side_by_side():
-    # Numba picks its threading layer at the first parallel kernel; its
-    # fallback layer (workqueue) ends the process when two threads launch
-    # parallel kernels at once, OpenMP and TBB do not.
-    distance_to_false(np.ones((1, 1), dtype=bool))
-    return numba.threading_layer() in ("omp", "tbb")
+class _InThisThread:
+    """An executor that runs each job on the calling thread as it is submitted."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def submit(self, func, *args, **kwargs):
+        future = Future()
+        try:
+            future.set_result(func(*args, **kwargs))
+        except Exception as error:  # re-raised by future.result(), as a pool's would be
+            future.set_exception(error)
+        return future
 
 
 def _side_by_side(jobs, params, load_options, include_timings, cores):

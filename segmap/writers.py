@@ -22,6 +22,7 @@ from .graph import geojson_bytes, graphml_bytes, topological_graph
 from .grid import OCCUPIED, UNKNOWN
 from .io import image_origin
 from .paths import Planner, paths_json_bytes, routing_npz_bytes
+from .threads import kernels_run_side_by_side
 
 
 @contextmanager
@@ -357,7 +358,8 @@ def render_outputs(segmentation, include_timings=True):
     go of the interpreter while they work, so on a machine with a free core
     most of the shorter side is hidden, whichever side that is on a given
     map. Each file is computed on its own, so the bytes are the same either
-    way.
+    way, and the same where numba's threading layer cannot run kernels from
+    two threads at once (:mod:`segmap.threads`) and one thread makes them all.
     """
     side_files = collections.deque([_images, _routing, _geojson])
     made, failed = {}, []
@@ -376,7 +378,10 @@ def render_outputs(segmentation, include_timings=True):
                 return
 
     helper = threading.Thread(target=make, args=(side_files.popleft,), daemon=True)
-    helper.start()
+    if kernels_run_side_by_side():
+        helper.start()
+    else:  # the side files first, on this thread
+        make(side_files.popleft)
     try:
         # The graph, the edge paths and what `segmap path --segmentation`
         # reloads all come from one planner, built once here.
@@ -388,7 +393,8 @@ def render_outputs(segmentation, include_timings=True):
         side_files.clear()
         raise
     finally:
-        helper.join()
+        if helper.is_alive():
+            helper.join()
     if failed:
         raise failed[0]
     files = {"labels.png": made["labels.png"], "regions.png": made["regions.png"],

@@ -108,20 +108,35 @@ def test_default_preset_is_the_library_default():
     assert resolve_params(REPO / "configs" / "default.yaml") == Params()
 
 
-def _segment_in_subprocess(out, threads):
+def _segment_in_subprocess(out, threads, layer=None):
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
+    if layer:
+        env["NUMBA_THREADING_LAYER"] = layer
     command = [sys.executable, "-m", "segmap.cli", "segment", str(SAMPLE),
                str(REPO / "maps" / "office_cluttered.yaml"), "--no-timings", "-o", str(out)]
-    subprocess.run(command, check=True, env=env, capture_output=True, cwd=REPO)
+    return subprocess.run(command, env=env, capture_output=True, text=True, cwd=REPO)
+
+
+def _same_folders(one, two):
+    files = sorted(p.relative_to(one) for p in one.rglob("*") if p.is_file())
+    assert len(files) >= 8
+    for name in files:
+        assert (one / name).read_bytes() == (two / name).read_bytes(), name
 
 
 def test_outputs_are_byte_identical_on_one_and_two_threads(tmp_path):
-    _segment_in_subprocess(tmp_path / "one", 1)
-    _segment_in_subprocess(tmp_path / "two", 2)
-    files = sorted(p.relative_to(tmp_path / "one") for p in (tmp_path / "one").rglob("*") if p.is_file())
-    assert len(files) >= 8
-    for name in files:
-        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
+    assert _segment_in_subprocess(tmp_path / "one", 1).returncode == 0
+    assert _segment_in_subprocess(tmp_path / "two", 2).returncode == 0
+    _same_folders(tmp_path / "one", tmp_path / "two")
+
+
+def test_two_maps_run_on_numbas_fallback_threading_layer(tmp_path):
+    # workqueue, where neither OpenMP nor TBB is installed, ends the process when two
+    # threads launch parallel kernels at once: the outputs and the next map then take turns.
+    done = _segment_in_subprocess(tmp_path / "workqueue", 2, layer="workqueue")
+    assert done.returncode == 0, done.stderr
+    assert _segment_in_subprocess(tmp_path / "default", 2).returncode == 0
+    _same_folders(tmp_path / "workqueue", tmp_path / "default")
 
 
 def test_unknown_free_option_sets_the_parameter(tmp_path):

@@ -9,7 +9,8 @@ import pytest
 
 from segmap.errors import SegmapError
 from segmap.params import Params
-from segmap.pipeline import (SHARED_CORE_CELLS, CoreBudget, _kernels_run_side_by_side, segment_map,
+from segmap.threads import kernels_run_side_by_side
+from segmap.pipeline import (SHARED_CORE_CELLS, CoreBudget, segment_map,
                              segment_maps)
 
 from conftest import REPO
@@ -23,7 +24,7 @@ def _files(folder):
 
 
 def test_side_by_side_gives_the_outputs_of_one_map_at_a_time(tmp_path):
-    if numba.get_num_threads() < 2 or not _kernels_run_side_by_side():
+    if numba.get_num_threads() < 2 or not kernels_run_side_by_side():
         pytest.skip("maps run side by side only on two or more cores with a thread-safe numba layer")
     bad = tmp_path / "bad.yaml"
     bad.write_text("image: nowhere.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"

@@ -1,0 +1,21 @@
+"""Whether numba's threading layer lets two Python threads run parallel kernels at once.
+
+Numba picks its threading layer at the first parallel kernel. OpenMP and TBB
+take launches from several threads; the fallback layer, workqueue (used where
+neither library is installed), ends the process when two threads launch
+parallel kernels at the same time. Code that overlaps work on two threads
+(the output files of one map, the next map's segmentation beside the last
+one's writing) asks :func:`kernels_run_side_by_side` first and works on one
+thread otherwise.
+"""
+
+import numba
+import numpy as np
+
+
+def kernels_run_side_by_side():
+    """True when parallel kernels may be launched from two Python threads at once."""
+    from .kernels.labels import distance_to_false
+
+    distance_to_false(np.ones((1, 1), dtype=bool))  # makes numba choose its layer
+    return numba.threading_layer() in ("omp", "tbb")
