@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .geometry import bounding_box
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
                              inscribed_radii, label_maxima, lookup, pool_blocks)
@@ -127,7 +128,7 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     """
     if not mask.any():
         return mask
-    box = _bounding_box(mask)
+    box = bounding_box(mask, 1)
     if mask[box].size < mask.size:  # a sparse mask (furniture's claims) is worked on in its box
         kept = np.zeros_like(mask)
         kept[box] = remove_small_components(np.ascontiguousarray(mask[box]), max_cells,
@@ -151,18 +152,12 @@ def remove_small_components(mask, max_cells, max_elongation=None):
         if doubtful.any():
             radius = inscribed_radii(labels, doubtful, count, labels.size)
             if radius.size == 0:
-                box = _bounding_box(doubtful[labels])
+                box = bounding_box(doubtful[labels], 1)
                 inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)
                 radius = label_maxima(distance_to_false(inside > 0), inside, count)
             k = np.flatnonzero(doubtful)
             small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
     return mask & ~lookup(small, labels, False)
-
-
-def _bounding_box(mask):
-    """Slices of the rows and columns holding ``mask``'s cells, one cell wider where the grid allows."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    return (slice(max(rows[0] - 1, 0), rows[-1] + 2), slice(max(cols[0] - 1, 0), cols[-1] + 2))
 
 
 def working_factor(map_resolution, working_resolution):

@@ -33,7 +33,7 @@ precision 97.7 -> 97.5, and on the plain maps precision 97.8 -> 97.6.
 import numpy as np
 
 from .clearance import remove_small_components
-from .geometry import RowExtents, cell_corners, convex_hull, opening, within
+from .geometry import RowExtents, bounding_box, cell_corners, convex_hull, opening, within
 from .kernels.labels import border_cells, count_labels, label_pieces, lookup, pieces_touching
 
 
@@ -114,8 +114,14 @@ def label_furniture(labels, claimable, resolution, *, passage, max_area, solidit
     taken &= opening(taken, 0.5 * passage / resolution)
     taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
     out = labels.astype(np.int32, copy=True)
-    out[taken] = claim[taken]
-    out[taken & ~touching_their_region(out, taken)] = 0
+    # Only the claims' box (and the cells around it) can hold a claimed piece or what it
+    # touches: on a large open map that is a small part of the map, or nothing.
+    box = bounding_box(taken, 1)
+    if box is None:
+        return out
+    taken, claim, near = taken[box], claim[box], out[box]
+    near[taken] = claim[taken]
+    near[taken & ~touching_their_region(near, taken)] = 0
     return out
 
 

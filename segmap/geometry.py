@@ -152,7 +152,7 @@ def opening(mask, radius):
     """
     if radius <= 0 or not mask.any():
         return mask
-    box = _bounding_box(mask, 1)
+    box = bounding_box(mask, 1)
     kept = np.zeros(mask.shape, dtype=bool)
     inside = np.ascontiguousarray(mask[box])
     if radius <= SCANNED_RADIUS:
@@ -203,7 +203,7 @@ def thin_parts(mask, distance, radius, min_cells):
 def within(targets, radius):
     """Cells no farther than ``radius`` (cells) from a ``targets`` cell; the map's edge is none."""
     result = np.zeros(targets.shape, dtype=bool)
-    box = _bounding_box(targets, int(np.ceil(radius)))
+    box = bounding_box(targets, int(np.ceil(radius)))
     if box is None:
         return result
     if radius <= SCANNED_RADIUS:
@@ -215,7 +215,7 @@ def within(targets, radius):
     return result
 
 
-def _bounding_box(mask, margin):
+def bounding_box(mask, margin):
     """Slices of the rows and columns holding ``mask``'s cells, ``margin`` wider; None if empty."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
     if rows.size == 0:
