@@ -22,16 +22,22 @@ MAX_UNITS = 1e15
 
 
 @njit(cache=True, nogil=True)
+def _digit_count(value):
+    # Decimal digits of a positive integer.
+    digits = 0
+    while value > 0:
+        digits += 1
+        value //= 10
+    return digits
+
+
+@njit(cache=True, nogil=True)
 def _write_int(out, at, value):
     # Decimal digits of a non-negative integer.
     if value == 0:
         out[at] = 48
         return at + 1
-    digits = 0
-    probe = value
-    while probe > 0:
-        digits += 1
-        probe //= 10
+    digits = _digit_count(value)
     for k in range(digits - 1, -1, -1):
         out[at + k] = 48 + value % 10
         value //= 10
@@ -56,11 +62,7 @@ def _write_number(out, at, value, decimals, scale):
         return at + 3
     # Significant digits of ``units`` without its trailing zeros, and the
     # decimal exponent of the first one.
-    digits = 0
-    probe = units
-    while probe > 0:
-        digits += 1
-        probe //= 10
+    digits = _digit_count(units)
     exponent = digits - 1 - decimals
     if exponent < -4:
         # repr's exponent form: d[.ddd]e-XX
