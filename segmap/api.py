@@ -9,7 +9,9 @@ from .clearance import WorkingGrid, build_working_grid, known_part, outside_spac
 from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import count_labels, distance_to_false, lookup
 from .furniture import label_furniture
-from .fusion import ConvexityTest, fuse_by_saddle, near_border_widths
+from . import fusion
+from .fusion import (ConvexityTest, freestanding_pieces, furniture_passages, fuse_by_saddle,
+                     near_border_widths)
 from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
@@ -139,8 +141,12 @@ def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance,
     return basin_labels
 
 
-def group_basins(grid, params, mean_shift, basin_labels, distance):
+def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None):
     """The basins grouped into regions: fusion by saddle, then small regions merged.
+
+    ``furniture``: the map's obstacle pieces and which are freestanding
+    furniture (:func:`segmap.fusion.freestanding_pieces`), for the borders
+    that furniture bounds; None to treat every border alike.
 
     Returns
     -------
@@ -148,7 +154,8 @@ def group_basins(grid, params, mean_shift, basin_labels, distance):
     """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
-    pairs, counts, saddles = label_adjacency(basin_labels, distance)
+    pairs, counts, saddles, saddle_cells = label_adjacency(basin_labels, distance,
+                                                           with_cells=True)
     if params.fusion_ratio is not None and n_basins > 1:
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
@@ -157,7 +164,11 @@ def group_basins(grid, params, mean_shift, basin_labels, distance):
             convexity = ConvexityTest(basin_labels, distance, n_basins,
                                       below=params.convex_fusion_below,
                                       max_loss=params.convexity_loss)
-        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity)
+        passages = None
+        if furniture is not None and fusion.FURNITURE_PASSAGE is not None:
+            passages = furniture_passages(saddle_cells, saddles, *furniture)
+        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
+                       passages, fusion.FURNITURE_PASSAGE)
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
@@ -218,7 +229,11 @@ def segment(grid, params=None):
     sources = fill_sources(working, mean_shift, fillable, distance, params.fill)
     basin_labels = basin_labels_of(mean_shift, sources)
     lap("fill")
-    partition = group_basins(grid, params, mean_shift, basin_labels, distance)
+    furniture = None
+    if params.fusion_ratio is not None and fusion.FURNITURE_PASSAGE is not None:
+        furniture = freestanding_pieces(working.map_obstacle, grid.resolution,
+                                        params.furniture_max_area)
+    partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
     lap("merge")
 
     if params.stem_ratio is not None and mean_shift.n_basins > 1:
@@ -237,12 +252,12 @@ def segment(grid, params=None):
                                              distance, params.fill)
             del covered
             lap("fill")
-            partition = group_basins(grid, params, mean_shift, basin_labels, distance)
+            partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)
             lap("stems")
-    del sources
+    del sources, furniture
 
     keep_regions_whole(basin_labels, partition, fillable if params.fill else None, distance)
     del fillable

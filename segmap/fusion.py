@@ -32,6 +32,15 @@ applies only when one of the two parts is room-like (compact: not much longer
 than it is wide). Measured on the shared benchmark half (plain maps): MAORIS
 MCC mean 0.861 -> 0.880, median 0.942 -> 0.961, Bormann recall 97.5 -> 97.4,
 precision 97.4 -> 97.6.
+
+A doorway is an opening in a wall: its jambs are the building's walls. Where
+the narrowest point of a border is bounded by a freestanding piece of
+furniture instead (an obstacle of at most ``furniture_max_area`` that touches
+no wall: a desk, a cabinet, a row of them; :func:`furniture_passages`), the
+border is a passage between furniture and the rest of the room, not a door,
+and it is fused from :data:`FURNITURE_PASSAGE` up, without the convexity
+test: a desk that nearly cuts a room in two, or the aisles of an open-plan
+office, no longer split the room.
 """
 
 import heapq
@@ -40,7 +49,8 @@ import itertools
 import numpy as np
 
 from .geometry import RowExtents, convex_hull, elongation
-from .kernels.labels import border_cells, count_labels, label_maxima, near_border_peaks
+from .kernels.labels import (border_cells, components, count_labels, label_maxima,
+                             near_border_peaks, near_marked_pieces)
 
 
 #: A border scoring at least this is a cut across one open space, however the regions beside
@@ -52,6 +62,10 @@ SURE_FUSION = 0.87
 #: point's diameter (twice its largest distance to an obstacle): a square room is about 1, a
 #: 2 x 1 room 2, a corridor piece 5 m long and 1.5 m wide 3.3.
 ROOM_LIKE = 2.0
+#: A border whose saddle a freestanding piece of furniture bounds is fused when its score is at
+#: least this: the passage between the furniture and the room's other side is at least this
+#: share of the room's width there (a doorway is much narrower than the rooms it joins).
+FURNITURE_PASSAGE = 0.7
 
 
 class ConvexityTest:
@@ -153,7 +167,8 @@ def _stack(a, b):
     return np.concatenate(parts) if parts else None
 
 
-def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None):
+def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None, furniture=None,
+                   furniture_ratio=FURNITURE_PASSAGE):
     """Fuse regions of ``partition`` (in place) while saddle / wider side >= ``ratio``.
 
     Parameters
@@ -168,6 +183,12 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
     convexity : ConvexityTest, optional
         Refuses fusions across doubtful borders that would bend a room-like
         region; a refused pair is tried again once either side has grown.
+    furniture : ndarray of bool, shape (len(pairs),), optional
+        The borders whose saddle a freestanding piece of furniture bounds
+        (:func:`furniture_passages`): fused from ``furniture_ratio`` up,
+        without the convexity test. A fused border is such a border when the
+        one of its parts with the larger saddle is (either, on a tie).
+    furniture_ratio : float
 
     Returns
     -------
@@ -186,17 +207,23 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
     joined and refused borders are queued again.
     """
     roots = partition.roots()
-    table = {}  # slot -> {other slot: [saddle, width on this side, width on the other]}
-    for (a, b), saddle, (wa, wb) in zip(roots[pairs].tolist() if len(pairs) else [],
-                                         saddles.tolist(), side_peaks.tolist()):
+    if furniture is None:
+        furniture = np.zeros(len(pairs), dtype=bool)
+        floor = ratio
+    else:
+        floor = min(ratio, furniture_ratio)
+    table = {}  # slot -> {other slot: [saddle, width on this side, width on the other, furniture]}
+    for (a, b), saddle, (wa, wb), passage in zip(roots[pairs].tolist() if len(pairs) else [],
+                                                 saddles.tolist(), side_peaks.tolist(),
+                                                 furniture.tolist()):
         if a != b:
-            _join_edge(table, a, b, [saddle, wa, wb])
+            _join_edge(table, a, b, [saddle, wa, wb, passage])
     name = {slot: slot for slot in table}  # slot -> the region's root basin
     live = {}  # (slot, slot) -> the count of the border's one valid queue entry
     count = itertools.count()
 
     def entry(sa, sb):
-        saddle, wa, wb = table[sa][sb]
+        saddle, wa, wb, _ = table[sa][sb]
         key = (sa, sb) if sa < sb else (sb, sa)
         live[key] = stamp = next(count)
         a, b = name[sa], name[sb]
@@ -210,11 +237,18 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
         negative, _, _, stamp, key = heapq.heappop(heap)
         if live.get(key) != stamp:
             continue
-        if -negative < ratio:
+        score = -negative
+        if score < floor:
             break
         del live[key]
         lo, hi = sorted((name[key[0]], name[key[1]]))
-        if convexity is not None and not convexity.allows(lo, hi, -negative):
+        if table[key[0]][key[1]][3] and score >= furniture_ratio:
+            allowed = True
+        elif score < ratio:
+            allowed = False
+        else:
+            allowed = convexity is None or convexity.allows(lo, hi, score)
+        if not allowed:
             refused.setdefault(key[0], set()).add(key[1])
             refused.setdefault(key[1], set()).add(key[0])
             continue
@@ -226,12 +260,12 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
         del name[small]
         del table[big][small]
         again = set()
-        for other, (saddle, w_small, w_other) in table.pop(small).items():
+        for other, (saddle, w_small, w_other, passage) in table.pop(small).items():
             if other == big:
                 continue
             del table[other][small]
             live.pop((small, other) if small < other else (other, small), None)
-            _join_edge(table, big, other, [saddle, w_small, w_other])
+            _join_edge(table, big, other, [saddle, w_small, w_other, passage])
             again.add(other)
         # Refused borders of either part are tried again, now that a side has grown.
         for slot in (small, big):
@@ -246,14 +280,61 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None)
 
 
 def _join_edge(edges, a, b, values):
-    """Add border values (saddle, a-side width, b-side width) to the edge a-b, keeping maxima."""
+    """Add border values (saddle, a-side width, b-side width, furniture passage) to the edge a-b,
+    keeping the maxima, and the furniture flag of the border with the larger saddle."""
     edges.setdefault(a, {})
     edges.setdefault(b, {})
     old = edges[a].get(b)
     if old is not None:
-        values = [max(old[0], values[0]), max(old[1], values[1]), max(old[2], values[2])]
+        passage = (old[3] if old[0] > values[0] else values[3] if values[0] > old[0]
+                   else old[3] or values[3])
+        values = [max(old[0], values[0]), max(old[1], values[1]), max(old[2], values[2]), passage]
     edges[a][b] = values
-    edges[b][a] = [values[0], values[2], values[1]]
+    edges[b][a] = [values[0], values[2], values[1], values[3]]
+
+
+def freestanding_pieces(obstacle, resolution, max_area):
+    """The obstacle's pieces (8-connected) and which of them are freestanding furniture.
+
+    A piece is freestanding furniture when it is at most ``max_area`` m^2 and
+    reaches neither the map's edge nor, through it, the unknown space around
+    the map (which is obstacle too when unknown cells count as occupied): the
+    building's walls are one piece with the space around it.
+
+    Returns
+    -------
+    pieces : ndarray of int32, shape obstacle.shape
+        1, 2, ... (0 off the obstacle).
+    furniture : ndarray of bool, shape (n_pieces + 1,)
+    """
+    pieces = components(np.ascontiguousarray(obstacle))
+    n = int(pieces.max()) if pieces.size else 0
+    sizes = count_labels(pieces, n + 1, np.zeros((0, 0), dtype=bool))
+    furniture = sizes * resolution ** 2 <= max_area
+    furniture[0] = False
+    furniture[pieces[0]] = furniture[pieces[-1]] = False
+    furniture[pieces[:, 0]] = furniture[pieces[:, -1]] = False
+    return pieces, furniture
+
+
+def furniture_passages(saddle_cells, saddles, pieces, furniture):
+    """Which borders a freestanding piece of furniture bounds at their saddle.
+
+    A border's saddle cell is ``saddles`` cells from the nearest obstacle
+    (:func:`segmap.regions.label_adjacency` with its cells); the border is a
+    furniture passage when a cell of a piece marked in ``furniture``
+    (:func:`freestanding_pieces`) lies within that distance and a cell and a
+    half of it: one of the obstacles the saddle lies between.
+
+    Returns
+    -------
+    ndarray of bool, shape (len(saddles),)
+    """
+    # No obstacle is nearer to the saddle cell than its distance, so only the ring from
+    # there to a cell and a half beyond is looked at (a cell of slack for the rounding).
+    saddles = np.asarray(saddles, dtype=np.float64)
+    return near_marked_pieces(pieces, furniture, np.asarray(saddle_cells, dtype=np.int64),
+                              saddles - 1.0, saddles + 1.5)
 
 
 def near_border_widths(basin_labels, distance, pairs, reach_cells):

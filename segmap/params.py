@@ -102,9 +102,12 @@ class Params:
         :mod:`segmap.stems`), becomes a region of its own. ``None`` keeps
         regions as the fusion leaves them.
     furniture_max_area : float
-        Largest piece of furniture against a room's walls (m^2, 8-connected):
+        Largest piece of furniture (m^2, 8-connected). Against a room's walls:
         a larger obstacle inside a room's outline is a block of the building
-        and stays unlabelled (``labelling: rooms`` only).
+        and stays unlabelled (``labelling: rooms`` only). Standing free (it
+        touches no wall): a border that such a piece bounds is a passage
+        beside furniture, not a door, and fuses from
+        :data:`segmap.fusion.FURNITURE_PASSAGE` up (any labelling).
     """
 
     sigma: float = 0.5

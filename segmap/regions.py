@@ -145,7 +145,7 @@ def keep_regions_whole(basin_labels, partition, fillable, distance):
     return int(cells.size)
 
 
-def label_adjacency(labels, distance):
+def label_adjacency(labels, distance, with_cells=False):
     """Pairs of labels that are 8-neighbours somewhere, with how they touch.
 
     Parameters
@@ -154,6 +154,8 @@ def label_adjacency(labels, distance):
         Labels below 0 are ignored.
     distance : ndarray of float64
         Distance to the nearest obstacle, for the saddles.
+    with_cells : bool
+        Also return where each saddle is.
 
     Returns
     -------
@@ -164,10 +166,14 @@ def label_adjacency(labels, distance):
     saddles : ndarray of float64, shape (n,)
         The widest point of each border: the largest min(distance) over its
         touching cell pairs.
+    cells : ndarray of int64, shape (n,)
+        With ``with_cells``: the saddle's cell (flat index), the narrower cell
+        of the first touching pair in raster order that reaches it.
     """
-    touching, values = border_saddles(np.ascontiguousarray(labels), distance)
+    touching, values, narrower = border_saddles(np.ascontiguousarray(labels), distance)
     if touching.shape[0] == 0:
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+        empty = (np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+        return empty + (np.zeros(0, dtype=np.int64),) if with_cells else empty
     base = int(touching[:, 1].max()) + 1
     keys = touching[:, 0] * base + touching[:, 1]
     order = np.argsort(keys, kind="stable")
@@ -176,7 +182,12 @@ def label_adjacency(labels, distance):
     unique = keys[starts]
     counts = np.diff(np.r_[starts, keys.shape[0]])
     saddles = np.maximum.reduceat(values, starts)
-    return np.stack([unique // base, unique % base], axis=1), counts, saddles
+    pairs = np.stack([unique // base, unique % base], axis=1)
+    if not with_cells:
+        return pairs, counts, saddles
+    at_saddle = np.flatnonzero(values == np.repeat(saddles, counts))
+    first = at_saddle[np.searchsorted(at_saddle, starts)]
+    return pairs, counts, saddles, narrower[order][first]
 
 
 class Partition:

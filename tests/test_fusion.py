@@ -5,7 +5,7 @@ import pytest
 
 from segmap import evaluation as ev
 from segmap.api import segment
-from segmap.fusion import ConvexityTest, fuse_by_saddle
+from segmap.fusion import ConvexityTest, freestanding_pieces, furniture_passages, fuse_by_saddle
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import load_map
 from segmap.kernels.labels import distance_to_false
@@ -261,3 +261,70 @@ def test_fusion_queues_only_what_changed_but_fuses_as_if_it_queued_everything(se
     partition = Partition(n)
     fuse_by_saddle(partition, pairs, saddles, widths, 0.8)
     assert partition.roots().tolist() == _reference_fusion(n, pairs, saddles, widths, 0.8)
+
+
+# -- furniture passages: a border that a freestanding piece of furniture bounds is no door ----
+def test_fuse_by_saddle_fuses_a_furniture_passage_down_to_its_own_ratio():
+    pairs = np.array([[0, 1]])
+    widths = np.array([[1.0, 1.0]])
+    for score, passage, fused in ((0.75, False, False), (0.75, True, True), (0.6, True, False)):
+        partition = Partition(2)
+        count = fuse_by_saddle(partition, pairs, np.array([score]), widths, 0.8,
+                               furniture=np.array([passage]), furniture_ratio=0.7)
+        assert (count == 1) == fused, (score, passage)
+    # Above the fusion ratio a furniture passage skips the convexity test.
+    labels = np.full((120, 160), -1, dtype=np.int32)
+    labels[:, :80] = 0
+    labels[40:80, 80:130] = 1
+    for passage, fused in ((False, 0), (True, 1)):
+        assert fuse_by_saddle(Partition(2), pairs, np.array([DOUBTFUL]), widths, 0.8,
+                              _test_on(labels), np.array([passage]), 0.7) == fused
+
+
+def test_freestanding_pieces_are_furniture_and_walls_are_not():
+    cells = np.full((100, 160), FREE, dtype=np.uint8)
+    walls_around(cells, 3)
+    box(cells, 3, 80, 40, 83)        # a wall stub joined to the outer wall
+    box(cells, 60, 30, 76, 62)       # a desk, 0.8 x 1.6 m
+    box(cells, 20, 100, 90, 150)     # a block of 3.5 x 2.5 m, larger than max_area below
+    pieces, furniture = freestanding_pieces(cells == OCCUPIED, 0.05, 4.0)
+    assert furniture[pieces[68, 40]]
+    assert not furniture[pieces[1, 1]] and pieces[20, 81] == pieces[1, 1]
+    assert not furniture[pieces[50, 120]]
+    assert not furniture[0]
+
+
+def test_a_desk_across_a_room_does_not_split_it_but_a_wall_of_its_shape_does():
+    # A 9 x 4 m room; across its middle, 1.4 m from one long wall, leaving 2.45 m beside it:
+    # a 0.5 m deep desk standing free of the wall, or the same shape as a wall joined to it.
+    def room(joined):
+        cells = np.full((90, 190), FREE, dtype=np.uint8)
+        walls_around(cells, 5)
+        box(cells, 5 if joined else 8, 92, 36, 102)
+        return _grid(cells)
+
+    def regions(grid):
+        labels = segment(grid, Params()).labels
+        return len(np.unique(labels[labels > 0]))
+
+    assert regions(room(joined=False)) == 1
+    assert regions(room(joined=True)) == 2
+
+
+def test_furniture_passages_read_only_the_ring_a_whole_disc_would_give():
+    rng = np.random.default_rng(5)
+    obstacle = rng.random((80, 90)) < 0.03
+    obstacle[30:34, 40:60] = True
+    pieces, _ = freestanding_pieces(obstacle, 0.05, 1e9)
+    marked = rng.random(int(pieces.max()) + 1) < 0.5
+    marked[0] = False
+    free = np.flatnonzero(~obstacle)
+    cells = rng.choice(free, 300, replace=False)
+    distance = distance_to_false(~obstacle).ravel()[cells]
+    found = furniture_passages(cells, distance, pieces, marked)
+    rows, cols = np.divmod(cells, obstacle.shape[1])
+    pr, pc = np.nonzero(marked[pieces])
+    for k in range(cells.size):
+        near = (pr - rows[k]) ** 2 + (pc - cols[k]) ** 2 <= (distance[k] + 1.5) ** 2
+        assert found[k] == near.any(), k
+    assert found.any() and not found.all()

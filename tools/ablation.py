@@ -31,6 +31,8 @@ VARIANTS = [
     ("segmap defaults (configs/default.yaml)", {}),
     ("without fusion", {"fusion_ratio": None}),
     ("fusion without the convexity test", {"convexity_loss": None}),
+    ("furniture passages judged as doors (no freestanding-furniture rule)",
+     {"fusion.FURNITURE_PASSAGE": None}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),

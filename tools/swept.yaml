@@ -44,6 +44,7 @@ constants:
   clearance.COMPACT_CLUTTER: {}
   fusion.SURE_FUSION: {max: 1.0}
   fusion.ROOM_LIKE: {}
+  fusion.FURNITURE_PASSAGE: {max: 1.0}
   stems.CORRIDOR: {}
   furniture.OUTLINE_SOLIDITY: {max: 1.0}
   furniture.OUTLINE_RECTANGULARITY: {max: 1.0}

@@ -167,7 +167,7 @@ def _row_starts(counts):
 
 
 @njit(cache=True, nogil=True)
-def _row_saddles(labels, distance, r, pairs, values, at, write):
+def _row_saddles(labels, distance, r, pairs, values, cells, at, write):
     # Row r's part of border_saddles, written from ``at`` if ``write``; returns its count.
     height, width = labels.shape
     n = 0
@@ -187,6 +187,8 @@ def _row_saddles(labels, distance, r, pairs, values, at, write):
                 pairs[at + n, 0] = min(a, b)
                 pairs[at + n, 1] = max(a, b)
                 values[at + n] = min(distance[r, c], distance[rr, cc])
+                cells[at + n] = (r * width + c if distance[r, c] <= distance[rr, cc]
+                                 else rr * width + cc)
             n += 1
     return n
 
@@ -194,26 +196,82 @@ def _row_saddles(labels, distance, r, pairs, values, at, write):
 @njit(cache=True, parallel=True, nogil=True)
 def border_saddles(labels, distance):
     """Every pair of different labels (both >= 0) that are 8-neighbours, as rows (lo, hi),
-    once per touching cell pair, with min(distance) of the two cells.
+    once per touching cell pair, with min(distance) of the two cells and which cell that is.
 
     Returns
     -------
     pairs : ndarray of int64, shape (n, 2)
         In raster order of their first cell.
     values : ndarray of float64, shape (n,)
+    cells : ndarray of int64, shape (n,)
+        The flat index of the pair's cell of the lower distance (the first on a tie).
     """
     height = labels.shape[0]
     starts = np.zeros(height + 1, dtype=np.int64)
     pairs = np.empty((0, 2), dtype=np.int64)
     values = np.empty(0)
+    cells = np.empty(0, dtype=np.int64)
     for row in prange(height):
-        starts[row + 1] = _row_saddles(labels, distance, np.int64(row), pairs, values, 0, False)
+        starts[row + 1] = _row_saddles(labels, distance, np.int64(row), pairs, values, cells, 0,
+                                       False)
     _row_starts(starts)
     pairs = np.empty((starts[height], 2), dtype=np.int64)
     values = np.empty(starts[height])
+    cells = np.empty(starts[height], dtype=np.int64)
     for row in prange(height):
-        _row_saddles(labels, distance, np.int64(row), pairs, values, starts[row], True)
-    return pairs, values
+        _row_saddles(labels, distance, np.int64(row), pairs, values, cells, starts[row], True)
+    return pairs, values, cells
+
+
+@njit(cache=True, nogil=True)
+def near_marked_pieces(pieces, marked, cells, inner, outer):
+    """For each cell, whether a cell of a marked piece lies in its ring from ``inner`` to ``outer``.
+
+    Only the ring is read, row by row, so a cell costs about its ring's area
+    and not the disc's: given a cell's distance to the nearest piece as the
+    inner radius, a wide hall's saddles cost what their rings do.
+
+    Parameters
+    ----------
+    pieces : ndarray of int, shape (H, W)
+        Piece of each cell, 0 for none.
+    marked : ndarray of bool, shape (n_pieces + 1,)
+    cells : ndarray of int64
+        Flat indices.
+    inner, outer : ndarray of float64
+        Radii in cells (Euclidean, between cell centres), both ends included.
+    """
+    height, width = pieces.shape
+    out = np.zeros(cells.shape[0], dtype=np.bool_)
+    for k in range(cells.shape[0]):
+        r = cells[k] // width
+        c = cells[k] - r * width
+        lo = max(inner[k], 0.0)
+        hi = outer[k]
+        reach = int(np.floor(hi))
+        for rr in range(max(r - reach, 0), min(r + reach + 1, height)):
+            dy = float((rr - r) * (rr - r))
+            if dy > hi * hi:
+                continue
+            right = int(np.floor(np.sqrt(hi * hi - dy)))
+            left = int(np.ceil(np.sqrt(lo * lo - dy))) if dy < lo * lo else 0
+            # Columns c - right .. c - left and c + left .. c + right (one stretch if left is 0).
+            for side in range(2):
+                if side == 1 and left == 0:
+                    break
+                c0 = c - right if side == 0 else c + left
+                c1 = (c - left if left > 0 else c + right) if side == 0 else c + right
+                for cc in range(max(c0, 0), min(c1, width - 1) + 1):
+                    p = pieces[rr, cc]
+                    d = dy + (cc - c) * (cc - c)
+                    if p > 0 and marked[p] and lo * lo <= d <= hi * hi:
+                        out[k] = True
+                        break
+                if out[k]:
+                    break
+            if out[k]:
+                break
+    return out
 
 
 @njit(cache=True, nogil=True)
