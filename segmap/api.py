@@ -10,7 +10,7 @@ from .grid import FREE, OCCUPIED, OccupancyGrid
 from .kernels.labels import count_labels, distance_to_false, lookup
 from .furniture import label_furniture
 from . import fusion
-from .fusion import (ConvexityTest, freestanding_pieces, furniture_passages, fuse_by_saddle,
+from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
                      near_border_widths)
 from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
@@ -144,9 +144,9 @@ def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance,
 def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None):
     """The basins grouped into regions: fusion by saddle, then small regions merged.
 
-    ``furniture``: the map's obstacle pieces and which are freestanding
-    furniture (:func:`segmap.fusion.freestanding_pieces`), for the borders
-    that furniture bounds; None to treat every border alike.
+    ``furniture``: the map's freestanding furniture
+    (:func:`segmap.fusion.freestanding_furniture`), for the borders that it
+    bounds; None where there is none, or to treat every border alike.
 
     Returns
     -------
@@ -166,7 +166,7 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
                                       max_loss=params.convexity_loss)
         passages = None
         if furniture is not None and fusion.FURNITURE_PASSAGE is not None:
-            passages = furniture_passages(saddle_cells, saddles, *furniture)
+            passages = furniture_passages(saddle_cells, saddles, furniture, grid.shape[1])
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE)
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
@@ -231,8 +231,8 @@ def segment(grid, params=None):
     lap("fill")
     furniture = None
     if params.fusion_ratio is not None and fusion.FURNITURE_PASSAGE is not None:
-        furniture = freestanding_pieces(working.map_obstacle, grid.resolution,
-                                        params.furniture_max_area)
+        furniture = freestanding_furniture(working.map_obstacle, grid.resolution,
+                                           params.furniture_max_area)
     partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
     lap("merge")
 

@@ -48,9 +48,9 @@ import itertools
 
 import numpy as np
 
-from .geometry import RowExtents, convex_hull, elongation
-from .kernels.labels import (border_cells, components, count_labels, label_maxima,
-                             near_border_peaks, near_marked_pieces)
+from .geometry import RowExtents, bounding_box, convex_hull, elongation
+from .kernels.labels import (border_cells, cells_in_rings, components, count_labels,
+                             label_maxima, lookup, near_border_peaks)
 
 
 #: A border scoring at least this is a cut across one open space, however the regions beside
@@ -293,19 +293,21 @@ def _join_edge(edges, a, b, values):
     edges[b][a] = [values[0], values[2], values[1], values[3]]
 
 
-def freestanding_pieces(obstacle, resolution, max_area):
-    """The obstacle's pieces (8-connected) and which of them are freestanding furniture.
+def freestanding_furniture(obstacle, resolution, max_area):
+    """The cells of the obstacle's freestanding furniture, in the box that holds them.
 
-    A piece is freestanding furniture when it is at most ``max_area`` m^2 and
-    reaches neither the map's edge nor, through it, the unknown space around
-    the map (which is obstacle too when unknown cells count as occupied): the
-    building's walls are one piece with the space around it.
+    A piece of the obstacle (8-connected) is freestanding furniture when it
+    is at most ``max_area`` m^2 and reaches neither the map's edge nor,
+    through it, the unknown space around the map (which is obstacle too when
+    unknown cells count as occupied): the building's walls are one piece with
+    the space around it.
 
     Returns
     -------
-    pieces : ndarray of int32, shape obstacle.shape
-        1, 2, ... (0 off the obstacle).
-    furniture : ndarray of bool, shape (n_pieces + 1,)
+    (mask, (row0, col0)) or None
+        The furniture's cells in their bounding box, whose first cell is map
+        cell ``(row0, col0)``; None where the map has no freestanding furniture
+        (a race track drawn on an empty canvas), so nothing is held for it.
     """
     pieces = components(np.ascontiguousarray(obstacle))
     n = int(pieces.max()) if pieces.size else 0
@@ -314,27 +316,35 @@ def freestanding_pieces(obstacle, resolution, max_area):
     furniture[0] = False
     furniture[pieces[0]] = furniture[pieces[-1]] = False
     furniture[pieces[:, 0]] = furniture[pieces[:, -1]] = False
-    return pieces, furniture
+    if not furniture.any():
+        return None
+    cells = lookup(furniture, pieces, False)
+    del pieces
+    box = bounding_box(cells, 0)
+    return np.ascontiguousarray(cells[box]), (box[0].start, box[1].start)
 
 
-def furniture_passages(saddle_cells, saddles, pieces, furniture):
+def furniture_passages(saddle_cells, saddles, furniture, width):
     """Which borders a freestanding piece of furniture bounds at their saddle.
 
     A border's saddle cell is ``saddles`` cells from the nearest obstacle
     (:func:`segmap.regions.label_adjacency` with its cells); the border is a
-    furniture passage when a cell of a piece marked in ``furniture``
-    (:func:`freestanding_pieces`) lies within that distance and a cell and a
-    half of it: one of the obstacles the saddle lies between.
+    furniture passage when a cell of ``furniture`` (:func:`freestanding_furniture`)
+    lies within that distance and a cell and a half of it: one of the
+    obstacles the saddle lies between. ``width``: the map's.
 
     Returns
     -------
     ndarray of bool, shape (len(saddles),)
     """
+    saddles = np.asarray(saddles, dtype=np.float64)
+    if furniture is None:
+        return np.zeros(saddles.shape, dtype=bool)
+    mask, (row0, col0) = furniture
     # No obstacle is nearer to the saddle cell than its distance, so only the ring from
     # there to a cell and a half beyond is looked at (a cell of slack for the rounding).
-    saddles = np.asarray(saddles, dtype=np.float64)
-    return near_marked_pieces(pieces, furniture, np.asarray(saddle_cells, dtype=np.int64),
-                              saddles - 1.0, saddles + 1.5)
+    return cells_in_rings(mask, row0, col0, width, np.asarray(saddle_cells, dtype=np.int64),
+                          saddles - 1.0, saddles + 1.5)
 
 
 def near_border_widths(basin_labels, distance, pairs, reach_cells):

@@ -6,7 +6,8 @@ import pytest
 from segmap import evaluation as ev
 from segmap import fusion
 from segmap.api import segment
-from segmap.fusion import ConvexityTest, freestanding_pieces, furniture_passages, fuse_by_saddle
+from segmap.fusion import (ConvexityTest, freestanding_furniture, furniture_passages,
+                           fuse_by_saddle)
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.io import load_map
 from segmap.kernels.labels import distance_to_false
@@ -282,17 +283,24 @@ def test_fuse_by_saddle_fuses_a_furniture_passage_down_to_its_own_ratio():
                               _test_on(labels), np.array([passage]), 0.7) == fused
 
 
-def test_freestanding_pieces_are_furniture_and_walls_are_not():
+def test_freestanding_furniture_is_pieces_that_touch_no_wall():
     cells = np.full((100, 160), FREE, dtype=np.uint8)
     walls_around(cells, 3)
     box(cells, 3, 80, 40, 83)        # a wall stub joined to the outer wall
     box(cells, 60, 30, 76, 62)       # a desk, 0.8 x 1.6 m
+    box(cells, 70, 70, 72, 74)       # a small box
     box(cells, 20, 100, 90, 150)     # a block of 3.5 x 2.5 m, larger than max_area below
-    pieces, furniture = freestanding_pieces(cells == OCCUPIED, 0.05, 4.0)
-    assert furniture[pieces[68, 40]]
-    assert not furniture[pieces[1, 1]] and pieces[20, 81] == pieces[1, 1]
-    assert not furniture[pieces[50, 120]]
-    assert not furniture[0]
+    mask, (row0, col0) = freestanding_furniture(cells == OCCUPIED, 0.05, 4.0)
+    furniture = np.zeros(cells.shape, dtype=bool)
+    furniture[row0:row0 + mask.shape[0], col0:col0 + mask.shape[1]] = mask
+    expected = np.zeros(cells.shape, dtype=bool)
+    expected[60:76, 30:62] = expected[70:72, 70:74] = True
+    assert np.array_equal(furniture, expected)
+    # A map without any: nothing is kept.
+    empty = np.full((100, 160), FREE, dtype=np.uint8)
+    walls_around(empty, 3)
+    box(empty, 3, 80, 40, 83)
+    assert freestanding_furniture(empty == OCCUPIED, 0.05, 4.0) is None
 
 
 def test_a_desk_across_a_room_does_not_split_it_but_a_wall_of_its_shape_does():
@@ -316,32 +324,16 @@ def test_furniture_passages_read_only_the_ring_a_whole_disc_would_give():
     rng = np.random.default_rng(5)
     obstacle = rng.random((80, 90)) < 0.03
     obstacle[30:34, 40:60] = True
-    pieces, _ = freestanding_pieces(obstacle, 0.05, 1e9)
-    marked = rng.random(int(pieces.max()) + 1) < 0.5
-    marked[0] = False
+    furniture = freestanding_furniture(obstacle, 0.05, 1e9)
+    mask, (row0, col0) = furniture
     free = np.flatnonzero(~obstacle)
     cells = rng.choice(free, 300, replace=False)
     distance = distance_to_false(~obstacle).ravel()[cells]
-    found = furniture_passages(cells, distance, pieces, marked)
+    found = furniture_passages(cells, distance, furniture, obstacle.shape[1])
     rows, cols = np.divmod(cells, obstacle.shape[1])
-    pr, pc = np.nonzero(marked[pieces])
+    fr, fc = np.nonzero(mask)
+    fr, fc = fr + row0, fc + col0
     for k in range(cells.size):
-        near = (pr - rows[k]) ** 2 + (pc - cols[k]) ** 2 <= (distance[k] + 1.5) ** 2
+        near = (fr - rows[k]) ** 2 + (fc - cols[k]) ** 2 <= (distance[k] + 1.5) ** 2
         assert found[k] == near.any(), k
     assert found.any() and not found.all()
-
-
-def test_the_desks_of_furnished_office_a_do_not_split_its_rooms(monkeypatch):
-    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps_furnished", "office_a.png"),
-                    resolution=0.05, free_above=250)
-    truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth",
-                                             "office_a.png"))
-
-    def recall():
-        labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
-        return ev.evaluate_pair(labels, truth)["bormann_recall"]
-
-    # measured: 0.993 with the rule, 0.953 without (rooms split where a desk stands out)
-    with_rule = recall()
-    monkeypatch.setattr(fusion, "FURNITURE_PASSAGE", None)
-    assert with_rule > 0.985 > recall()

@@ -224,28 +224,29 @@ def border_saddles(labels, distance):
 
 
 @njit(cache=True, nogil=True)
-def near_marked_pieces(pieces, marked, cells, inner, outer):
-    """For each cell, whether a cell of a marked piece lies in its ring from ``inner`` to ``outer``.
+def cells_in_rings(mask, row0, col0, width, cells, inner, outer):
+    """For each map cell, whether a True cell of ``mask`` lies in its ring from ``inner`` to ``outer``.
 
     Only the ring is read, row by row, so a cell costs about its ring's area
-    and not the disc's: given a cell's distance to the nearest piece as the
+    and not the disc's: given a cell's distance to the nearest obstacle as the
     inner radius, a wide hall's saddles cost what their rings do.
 
     Parameters
     ----------
-    pieces : ndarray of int, shape (H, W)
-        Piece of each cell, 0 for none.
-    marked : ndarray of bool, shape (n_pieces + 1,)
+    mask : ndarray of bool, shape (h, w)
+        A box of the map whose first cell is map cell ``(row0, col0)``.
+    width : int
+        The map's width.
     cells : ndarray of int64
-        Flat indices.
+        Flat indices into the map.
     inner, outer : ndarray of float64
         Radii in cells (Euclidean, between cell centres), both ends included.
     """
-    height, width = pieces.shape
+    height, box_width = mask.shape
     out = np.zeros(cells.shape[0], dtype=np.bool_)
     for k in range(cells.shape[0]):
-        r = cells[k] // width
-        c = cells[k] - r * width
+        r = cells[k] // width - row0
+        c = cells[k] % width - col0
         lo = max(inner[k], 0.0)
         hi = outer[k]
         reach = int(np.floor(hi))
@@ -261,10 +262,9 @@ def near_marked_pieces(pieces, marked, cells, inner, outer):
                     break
                 c0 = c - right if side == 0 else c + left
                 c1 = (c - left if left > 0 else c + right) if side == 0 else c + right
-                for cc in range(max(c0, 0), min(c1, width - 1) + 1):
-                    p = pieces[rr, cc]
+                for cc in range(max(c0, 0), min(c1, box_width - 1) + 1):
                     d = dy + (cc - c) * (cc - c)
-                    if p > 0 and marked[p] and lo * lo <= d <= hi * hi:
+                    if mask[rr, cc] and lo * lo <= d <= hi * hi:
                         out[k] = True
                         break
                 if out[k]:
