@@ -154,8 +154,9 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
-    pairs, counts, saddles, saddle_cells = label_adjacency(basin_labels, distance,
-                                                           with_cells=True)
+    by_furniture = furniture is not None and fusion.FURNITURE_PASSAGE is not None
+    adjacency = label_adjacency(basin_labels, distance, with_cells=by_furniture)
+    pairs, counts, saddles = adjacency[:3]
     if params.fusion_ratio is not None and n_basins > 1:
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
@@ -165,8 +166,8 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
                                       below=params.convex_fusion_below,
                                       max_loss=params.convexity_loss)
         passages = None
-        if furniture is not None and fusion.FURNITURE_PASSAGE is not None:
-            passages = furniture_passages(saddle_cells, saddles, furniture, grid.shape[1])
+        if by_furniture:
+            passages = furniture_passages(adjacency[3], saddles, furniture, grid.shape[1])
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE)
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
