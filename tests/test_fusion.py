@@ -337,3 +337,19 @@ def test_furniture_passages_read_only_the_ring_a_whole_disc_would_give():
         near = (fr - rows[k]) ** 2 + (fc - cols[k]) ** 2 <= (distance[k] + 1.5) ** 2
         assert found[k] == near.any(), k
     assert found.any() and not found.all()
+
+
+def test_the_desks_of_furnished_office_a_do_not_split_its_rooms(monkeypatch):
+    grid = load_map(shared_path("datasets", "ipa_benchmark", "maps_furnished", "office_a.png"),
+                    resolution=0.05, free_above=250)
+    truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth",
+                                             "office_a.png"))
+
+    def recall():
+        labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
+        return ev.evaluate_pair(labels, truth)["bormann_recall"]
+
+    # measured: 0.993 with the rule, 0.953 without (rooms split where a desk stands out)
+    with_rule = recall()
+    monkeypatch.setattr(fusion, "FURNITURE_PASSAGE", None)
+    assert with_rule > 0.985 > recall()
