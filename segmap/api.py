@@ -232,8 +232,10 @@ def segment(grid, params=None):
     lap("fill")
     furniture = None
     if params.fusion_ratio is not None and fusion.FURNITURE_PASSAGE is not None:
+        # Where unknown cells are obstacle, the space around the map is part of the walls' piece.
         furniture = freestanding_furniture(working.map_obstacle, grid.resolution,
-                                           params.furniture_max_area)
+                                           params.furniture_max_area,
+                                           working.outside if params.unknown == "free" else None)
     partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
     lap("merge")
 

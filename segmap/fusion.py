@@ -293,14 +293,16 @@ def _join_edge(edges, a, b, values):
     edges[b][a] = [values[0], values[2], values[1], values[3]]
 
 
-def freestanding_furniture(obstacle, resolution, max_area):
+def freestanding_furniture(obstacle, resolution, max_area, outside=None):
     """The cells of the obstacle's freestanding furniture, in the box that holds them.
 
     A piece of the obstacle (8-connected) is freestanding furniture when it
-    is at most ``max_area`` m^2 and reaches neither the map's edge nor,
-    through it, the unknown space around the map (which is obstacle too when
-    unknown cells count as occupied): the building's walls are one piece with
-    the space around it.
+    is at most ``max_area`` m^2, is not the largest piece, and reaches neither
+    the map's edge nor the unknown space around the map: the building's walls
+    are one piece with that space where unknown cells count as occupied, and
+    border it where they count as free (pass ``outside``, the space, then).
+    The largest piece is the building's walls even on a plan drawn on a free
+    margin.
 
     Returns
     -------
@@ -316,6 +318,17 @@ def freestanding_furniture(obstacle, resolution, max_area):
     furniture[0] = False
     furniture[pieces[0]] = furniture[pieces[-1]] = False
     furniture[pieces[:, 0]] = furniture[pieces[:, -1]] = False
+    furniture[int(np.argmax(sizes[1:])) + 1 if n else 0] = False
+    if outside is not None and furniture.any():
+        # Pieces that an 8-neighbour of the outside space reaches.
+        near = outside.copy()
+        near[1:] |= outside[:-1]
+        near[:-1] |= outside[1:]
+        wide = near.copy()
+        wide[:, 1:] |= near[:, :-1]
+        wide[:, :-1] |= near[:, 1:]
+        wide &= obstacle
+        furniture[pieces[wide]] = False
     if not furniture.any():
         return None
     cells = lookup(furniture, pieces, False)

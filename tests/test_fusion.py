@@ -296,6 +296,17 @@ def test_freestanding_furniture_is_pieces_that_touch_no_wall():
     expected = np.zeros(cells.shape, dtype=bool)
     expected[60:76, 30:62] = expected[70:72, 70:74] = True
     assert np.array_equal(furniture, expected)
+    # On a plan drawn on a free margin, the walls (the largest piece) are no furniture; nor,
+    # where unknown cells count as free, is a piece beside the unknown space around the map.
+    margin = np.full((120, 180), FREE, dtype=np.uint8)
+    margin[10:110, 10:170] = cells
+    mask, (row0, col0) = freestanding_furniture(margin == OCCUPIED, 0.05, 4.0)
+    assert mask.sum() == expected.sum() and (row0, col0) == (70, 40)
+    outside = np.zeros(margin.shape, dtype=bool)
+    outside[:, :5] = True
+    margin[30:40, 5:9] = OCCUPIED  # a small piece beside the unknown space
+    mask, _ = freestanding_furniture(margin == OCCUPIED, 0.05, 4.0, outside)
+    assert mask.sum() == expected.sum()
     # A map without any: nothing is kept.
     empty = np.full((100, 160), FREE, dtype=np.uint8)
     walls_around(empty, 3)
