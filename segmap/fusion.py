@@ -33,6 +33,12 @@ than it is wide). Measured on the shared benchmark half (plain maps): MAORIS
 MCC mean 0.861 -> 0.880, median 0.942 -> 0.961, Bormann recall 97.5 -> 97.4,
 precision 97.4 -> 97.6.
 
+A room is entered, a corridor is passed through. A short piece of a passage
+is as compact as a room, but it opens at both ends: a compact part with
+another border about as wide as the one being judged (its saddle at least the
+fusion ratio times this one's) leads on, and is no room to keep apart. A room
+open along its whole width onto a corridor has no second opening that wide.
+
 A doorway is an opening in a wall: its jambs are the building's walls. Where
 the narrowest point of a border is bounded by a freestanding piece of
 furniture instead (an obstacle of at most ``furniture_max_area`` that touches
@@ -43,6 +49,7 @@ test: a desk that nearly cuts a room in two, or the aisles of an open-plan
 office, no longer split the room.
 """
 
+import functools
 import heapq
 import itertools
 
@@ -66,6 +73,10 @@ ROOM_LIKE = 2.0
 #: least this: the passage between the furniture and the room's other side is at least this
 #: share of the room's width there (a doorway is much narrower than the rooms it joins).
 FURNITURE_PASSAGE = 0.7
+#: A compact part that has another border about as wide as the one being judged leads on: it is
+#: a piece of a passage, not a room, and the convexity test does not keep it apart. False
+#: judges every compact part a room (the rule before; for the ablation).
+PASSAGES_LEAD_ON = True
 
 
 class ConvexityTest:
@@ -105,12 +116,20 @@ class ConvexityTest:
         self._members = {}
         self._shape = {}  # region -> (cells, widest distance, hull corners or None)
 
-    def allows(self, a, b, score):
-        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?"""
+    def allows(self, a, b, score, leads_on=None):
+        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?
+
+        ``leads_on``: a function of ``a`` or ``b`` that says whether the part
+        has another border about as wide as this one (:func:`fuse_by_saddle`
+        knows the borders); such a part is a piece of a passage, not a room,
+        however compact. Asked only of compact parts.
+        """
         if score >= self.below:
             return True
         shape_a, shape_b = self._measure(a), self._measure(b)
-        if not (self._compact(shape_a) or self._compact(shape_b)):
+        room_a = self._compact(shape_a) and not (leads_on is not None and leads_on(a))
+        room_b = self._compact(shape_b) and not (leads_on is not None and leads_on(b))
+        if not (room_a or room_b):
             return True
         fused = _solidity(_stack(shape_a[2], shape_b[2]), shape_a[0] + shape_b[0])
         return fused >= min(_solidity(shape_a[2], shape_a[0]),
@@ -182,7 +201,9 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         Fusion threshold in (0, 1]; higher fuses less.
     convexity : ConvexityTest, optional
         Refuses fusions across doubtful borders that would bend a room-like
-        region; a refused pair is tried again once either side has grown.
+        region (compact, and with no other border about as wide: a room is
+        entered, a passage leads on); a refused pair is tried again once
+        either side has grown.
     furniture : ndarray of bool, shape (len(pairs),), optional
         The borders whose saddle a freestanding piece of furniture bounds
         (:func:`furniture_passages`): fused from ``furniture_ratio`` up,
@@ -247,7 +268,11 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         elif score < ratio:
             allowed = False
         else:
-            allowed = convexity is None or convexity.allows(lo, hi, score)
+            leads_on = None
+            if PASSAGES_LEAD_ON:
+                slots = {name[key[0]]: key[0], name[key[1]]: key[1]}
+                leads_on = functools.partial(_leads_on, table, slots, ratio=ratio)
+            allowed = convexity is None or convexity.allows(lo, hi, score, leads_on)
         if not allowed:
             refused.setdefault(key[0], set()).add(key[1])
             refused.setdefault(key[1], set()).add(key[0])
@@ -277,6 +302,16 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
             heapq.heappush(heap, entry(big, other))
         fused += 1
     return fused
+
+
+def _leads_on(table, slots, part, ratio):
+    # Whether another border of region ``part`` (one of the two regions ``slots`` maps to their
+    # border-table slots) is about as wide as their border: by the fusion's own measure of
+    # "as wide", its saddle at least ``ratio`` times this one's.
+    slot = slots[part]
+    other = next(s for s in slots.values() if s != slot)
+    saddle = table[slot][other][0]
+    return any(values[0] >= ratio * saddle for to, values in table[slot].items() if to != other)
 
 
 def _join_edge(edges, a, b, values):

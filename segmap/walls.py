@@ -648,11 +648,15 @@ class WallTest:
         self.below = below
         self.inner = inner
 
-    def allows(self, a, b, score):
-        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?"""
+    def allows(self, a, b, score, leads_on=None):
+        """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?
+
+        ``leads_on`` is passed on to the wrapped decision
+        (:meth:`segmap.fusion.ConvexityTest.allows`).
+        """
         if score < self.below and self.sides.separation(a, b) >= self.min_separation:
             return False
-        return True if self.inner is None else self.inner.allows(a, b, score)
+        return True if self.inner is None else self.inner.allows(a, b, score, leads_on)
 
     def fused(self, keep, gone):
         """Record that region ``gone`` joined ``keep``."""

@@ -120,6 +120,24 @@ def test_fuse_by_saddle_skips_a_refused_pair():
     assert plain.find(1) == plain.find(0)
 
 
+@pytest.mark.parametrize("onward_saddle, fused", [(DOUBTFUL, True), (0.3, False)])
+def test_a_compact_piece_that_leads_on_is_a_passage_not_a_room(onward_saddle, fused):
+    # A compact piece beside a corridor, with a third part beyond it: where the piece's
+    # border with that part is as wide as its border with the corridor, the piece is a
+    # stretch of a passage and joins the corridor; where it is narrow (a door), it is a room.
+    labels = np.full((200, 160), -1, dtype=np.int32)
+    labels[:, :20] = 0            # the corridor, 20 cells wide and 200 long
+    labels[80:120, 20:70] = 1
+    labels[80:120, 70:] = 2
+    pairs = np.array([[0, 1], [1, 2]])
+    saddles = np.array([DOUBTFUL, onward_saddle])
+    widths = np.array([[1.0, 1.0], [1.2, 1.2]])  # the onward border scores below the ratio
+    partition = Partition(3)
+    fuse_by_saddle(partition, pairs, saddles, widths, 0.8, _test_on(labels))
+    assert bool(partition.find(1) == partition.find(0)) is fused
+    assert partition.find(2) != partition.find(1)
+
+
 def _benchmark(stem):
     grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", f"{stem}.png"),
                     resolution=0.05, free_above=250)

@@ -266,7 +266,7 @@ def test_wall_test_leaves_high_scores_and_unseparated_pairs_to_the_inner_decisio
         def __init__(self):
             self.asked, self.joined = [], []
 
-        def allows(self, a, b, score):
+        def allows(self, a, b, score, leads_on=None):
             self.asked.append((a, b))
             return False
 

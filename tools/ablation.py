@@ -31,6 +31,8 @@ VARIANTS = [
     ("segmap defaults (configs/default.yaml)", {}),
     ("without fusion", {"fusion_ratio": None}),
     ("fusion without the convexity test", {"convexity_loss": None}),
+    ("compact pieces of a passage judged as rooms (no leading-on test)",
+     {"fusion.PASSAGES_LEAD_ON": False}),
     ("furniture passages judged as doors (no freestanding-furniture rule)",
      {"fusion.FURNITURE_PASSAGE": None}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),

@@ -116,7 +116,7 @@ class Recorder:
         self.edges[a][b] = values
         self.edges[b][a] = [values[0], values[2], values[1], values[3], values[4]]
 
-    def features(self, a, b, score):
+    def features(self, a, b, score, leads_on=None):
         saddle, wa, wb, n, k = self.edges[a][b]
         shape_a, shape_b = self.inner._measure(a), self.inner._measure(b)
         solidity = min(_solidity(shape_a[2], shape_a[0]), _solidity(shape_b[2], shape_b[0]))
@@ -131,15 +131,16 @@ class Recorder:
                "wall": k / max(n, 1)}
         for name, sides in self.sides.items():
             row[name] = sides.separation(a, b)
-        row["baseline"] = float(score >= self.params.fusion_ratio and self.inner.allows(a, b, score))
+        row["baseline"] = float(score >= self.params.fusion_ratio
+                                and self.inner.allows(a, b, score, leads_on))
         if self.rooms is not None:
             ra, rb = self.rooms[a], self.rooms[b]
             row["truth"] = float(ra.max() > 0 and rb.max() > 0 and ra.argmax() != rb.argmax())
             row["purity"] = min(ra.max() / max(ra.sum(), 1), rb.max() / max(rb.sum(), 1))
         return row
 
-    def allows(self, a, b, score):
-        row = self.features(a, b, score)
+    def allows(self, a, b, score, leads_on=None):
+        row = self.features(a, b, score, leads_on)
         row["members"] = (list(self.inner._members.get(a, [a])), list(self.inner._members.get(b, [b])))
         decision = bool(self.policy(row))
         row["decision"] = float(decision)
