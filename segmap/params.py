@@ -89,11 +89,12 @@ class Params:
         (see :mod:`segmap.fusion`); ``None`` fuses nothing (the paper).
     convexity_loss : float or None
         A border whose fusion score is doubtful (below
-        :data:`segmap.fusion.SURE_FUSION`) fuses a room-like region only if the fused
-        region's solidity (its area over its convex hull's) is at most this
-        much below the less convex part's: a room open to a hall over a wide
-        opening scores as high as a cut across a corridor, but joining it
-        bends the region. ``None`` skips the test.
+        :data:`segmap.fusion.SURE_FUSION`) fuses a room-like region (compact,
+        and with no other opening as wide: a piece of a passage leads on) only
+        if the fused region's solidity (its area over its convex hull's) is at
+        most this much below the less convex part's: a room open to a hall
+        over a wide opening scores as high as a cut across a corridor, but
+        joining it bends the region. ``None`` skips the test.
     stem_ratio : float or None
         Corridors that open straight onto a much wider space have no
         clearance maximum of their own, so they join the region they open
