@@ -382,3 +382,19 @@ def test_the_desks_of_furnished_office_a_do_not_split_its_rooms(monkeypatch):
     with_rule = recall()
     monkeypatch.setattr(fusion, "FURNITURE_PASSAGE", None)
     assert with_rule > 0.985 > recall()
+
+
+def test_the_passage_at_lab_intels_inner_corner_joins_its_corridor(monkeypatch):
+    # A short stretch of passage between the ring corridor and the inner corridor is as
+    # compact as a room; it leads on at its far end, so the convexity test does not keep it
+    # apart from the corridor it opens from.
+    grid, truth = _benchmark("lab_intel")
+
+    def precision():
+        labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
+        return ev.evaluate_pair(labels, truth)["bormann_precision"]
+
+    # measured: 0.964 with the leading-on test, 0.950 without
+    leading_on = precision()
+    monkeypatch.setattr(fusion, "PASSAGES_LEAD_ON", False)
+    assert leading_on > 0.957 > precision()
