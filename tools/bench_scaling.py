@@ -15,9 +15,14 @@ How each map is measured:
   the C allocator keep freed memory as the ``segmap`` command does
   (:func:`segmap.allocator.keep_freed_memory`; ``--system-allocator``
   leaves it as it is);
-* time: wall seconds around ``segment()``, the best of 3 runs up to 1.5 Mpx,
-  2 up to 6 Mpx, 1 above (and no further run once one took 10 s); the
-  per-stage split is that run's ``Segmentation.timings``;
+* time: wall seconds around ``segment()``, the best of 3 runs up to 1.5 Mpx
+  and of 2 above (no further run once one took 10 s); the per-stage split is
+  that run's ``Segmentation.timings``. Every size gets a second run because
+  the first run of a map in a process also pays for touching its memory for
+  the first time, and the later runs of the same map do not: with one run
+  at 16 Mpx and the best of three at 1 Mpx, the ratio of the two would
+  compare a cold run with a warm one. The first run's s/Mpx is printed
+  beside (``1st/Mpx``);
 * memory: the process's peak resident set size during loading and
   segmenting minus its resident size just before the map was loaded (the
   kernel's high-water mark is reset there), divided by the map's cells;
@@ -215,16 +220,16 @@ def measure(map_path, repeats, timeout, system_allocator=False):
     if runs:
         best = min(runs, key=lambda run: run["wall"])
         peaks = [run["peak_bytes"] for run in runs if run["peak_bytes"] is not None]
-        result.update(wall=best["wall"], cpu=best["cpu"], timings=best["timings"], regions=best["regions"],
+        result.update(wall=best["wall"], first_wall=runs[0]["wall"], cpu=best["cpu"],
+                      timings=best["timings"], regions=best["regions"],
                       cells=best["cells"], shape=best["shape"],
                       peak_bytes=max(peaks) if peaks else None, peak_since=best["peak_since"])
     return result
 
 
 def repeats_for(cells):
-    """Best of a few where a run is cheap, one run for the largest maps."""
-    mpx = cells / 1e6
-    return 3 if mpx <= 1.5 else 2 if mpx <= 6 else 1
+    """Best of three where a run is cheap, of two for the larger maps (see the module's notes)."""
+    return 3 if cells / 1e6 <= 1.5 else 2
 
 
 def real_maps():
@@ -271,7 +276,8 @@ def print_details(rows):
         for name in row.get("timings", {}):
             if name != "total" and name not in stages:
                 stages.append(name)
-    print(f"{'map':<26} {'cells':>11} {'Mpx':>6} {'total s':>9} {'s/Mpx':>7} {'cpu/Mpx':>7} {'B/cell':>7} "
+    print(f"{'map':<26} {'cells':>11} {'Mpx':>6} {'total s':>9} {'s/Mpx':>7} {'1st/Mpx':>7} "
+          f"{'cpu/Mpx':>7} {'B/cell':>7} "
           f"{'runs':>4} "
           + " ".join(f"{name[:10]:>10}" for name in stages))
     for row in rows:
@@ -281,14 +287,17 @@ def print_details(rows):
         memory = row.get("peak_bytes")
         memory_text = "" if memory is None else f"{memory / row['cells']:.1f}"
         cpu_text = f"{row['cpu'] / mpx:.3f}" if "cpu" in row else ""
+        first_text = f"{row['first_wall'] / mpx:.3f}" if "first_wall" in row else ""
         stage_text = " ".join(f"{row['timings'].get(name, 0.0) / mpx:>10.3f}" if "timings" in row
                               else f"{'':>10}" for name in stages)
         height, width = row["shape"]
         print(f"{row['name']:<26} {f'{height}x{width}':>11} {mpx:>6.2f} {_seconds_text(row):>9} "
-              f"{rate_text:>7} {cpu_text:>7} {memory_text:>7} {row.get('runs', 0):>4} {stage_text}")
+              f"{rate_text:>7} {first_text:>7} {cpu_text:>7} {memory_text:>7} {row.get('runs', 0):>4} "
+              f"{stage_text}")
         if row["status"] == "error":
             print(f"{'':<26} error: {row['message']}")
-    print("(s/Mpx: wall seconds of segment() per Mpx; cpu/Mpx: CPU seconds of all its threads per Mpx, "
+    print("(s/Mpx: wall seconds of segment() per Mpx, the best run; 1st/Mpx: the first run's; "
+          "cpu/Mpx: CPU seconds of all its threads per Mpx, "
           "less swayed by other work on the machine; stage columns: wall seconds per Mpx of each stage; "
           "B/cell: peak RSS while loading and segmenting minus the RSS just before loading, per map cell)")
     if any(row.get("peak_since") == "process start" for row in rows):
