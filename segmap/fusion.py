@@ -267,12 +267,14 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
             allowed = True
         elif score < ratio:
             allowed = False
+        elif convexity is None:
+            allowed = True
         else:
             leads_on = None
             if PASSAGES_LEAD_ON:
                 slots = {name[key[0]]: key[0], name[key[1]]: key[1]}
                 leads_on = functools.partial(_leads_on, table, slots, ratio=ratio)
-            allowed = convexity is None or convexity.allows(lo, hi, score, leads_on)
+            allowed = convexity.allows(lo, hi, score, leads_on)
         if not allowed:
             refused.setdefault(key[0], set()).add(key[1])
             refused.setdefault(key[1], set()).add(key[0])
