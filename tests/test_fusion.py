@@ -374,14 +374,10 @@ def test_the_desks_of_furnished_office_a_do_not_split_its_rooms(monkeypatch):
     truth = ev.read_ground_truth(shared_path("datasets", "ipa_benchmark", "ground_truth",
                                              "office_a.png"))
 
-    def recall():
-        labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
-        return ev.evaluate_pair(labels, truth)["bormann_recall"]
-
     # measured: 0.993 with the rule, 0.953 without (rooms split where a desk stands out)
-    with_rule = recall()
+    with_rule = _default_score(grid, truth, "bormann_recall")
     monkeypatch.setattr(fusion, "FURNITURE_PASSAGE", None)
-    assert with_rule > 0.985 > recall()
+    assert with_rule > 0.985 > _default_score(grid, truth, "bormann_recall")
 
 
 def test_the_passage_at_lab_intels_inner_corner_joins_its_corridor(monkeypatch):
@@ -389,12 +385,13 @@ def test_the_passage_at_lab_intels_inner_corner_joins_its_corridor(monkeypatch):
     # compact as a room; it leads on at its far end, so the convexity test does not keep it
     # apart from the corridor it opens from.
     grid, truth = _benchmark("lab_intel")
-
-    def precision():
-        labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
-        return ev.evaluate_pair(labels, truth)["bormann_precision"]
-
     # measured: 0.964 with the leading-on test, 0.950 without
-    leading_on = precision()
+    leading_on = _default_score(grid, truth, "bormann_precision")
     monkeypatch.setattr(fusion, "PASSAGES_LEAD_ON", False)
-    assert leading_on > 0.957 > precision()
+    assert leading_on > 0.957 > _default_score(grid, truth, "bormann_precision")
+
+
+def _default_score(grid, truth, measure):
+    # One of evaluate_pair's measures of the default segmentation of ``grid``.
+    labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
+    return ev.evaluate_pair(labels, truth)[measure]
