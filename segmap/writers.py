@@ -12,9 +12,10 @@ import json
 import os
 import tempfile
 import threading
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .borders import touching_pairs
@@ -22,7 +23,7 @@ from .graph import geojson_bytes, graphml_bytes, topological_graph
 from .grid import OCCUPIED, UNKNOWN
 from .io import image_origin
 from .paths import Planner, paths_json_bytes, routing_npz_bytes
-from .threads import kernels_run_side_by_side
+from .threads import kernel_threads, kernels_run_side_by_side
 
 
 @contextmanager
@@ -357,38 +358,47 @@ def render_outputs(segmentation, include_timings=True):
     takes what is left from the other end. Pillow, zlib and the kernels let
     go of the interpreter while they work, so on a machine with a free core
     most of the shorter side is hidden, whichever side that is on a given
-    map. Each file is computed on its own, so the bytes are the same either
-    way, and the same where numba's threading layer cannot run kernels from
-    two threads at once (:mod:`segmap.threads`) and one thread makes them all.
+    map. Meanwhile each thread runs its parallel kernels on half of the
+    calling thread's cores (:func:`segmap.threads.kernel_threads`). Each file
+    is computed on its own, so the bytes are the same either way, and the
+    same where numba's threading layer cannot run kernels from two threads
+    at once (:mod:`segmap.threads`) and one thread makes them all.
     """
     side_files = collections.deque([_images, _routing, _geojson])
     made, failed = {}, []
+    # Two threads that both launch kernels on every core slow each other
+    # down: on two cores the pair then took as long as one thread doing both.
+    cores = numba.get_num_threads()
+    helper_cores = max(1, cores // 2)
 
-    def make(take):
-        while True:
-            try:
-                job = take()
-            except IndexError:
-                return
-            try:
-                made.update(job(segmentation))
-            except BaseException as error:  # re-raised on the calling thread
-                failed.append(error)
-                side_files.clear()
-                return
+    def make(take, cores=None):
+        with nullcontext() if cores is None else kernel_threads(cores):
+            while True:
+                try:
+                    job = take()
+                except IndexError:
+                    return
+                try:
+                    made.update(job(segmentation))
+                except BaseException as error:  # re-raised on the calling thread
+                    failed.append(error)
+                    side_files.clear()
+                    return
 
-    helper = threading.Thread(target=make, args=(side_files.popleft,), daemon=True)
-    if kernels_run_side_by_side():
+    helper = threading.Thread(target=make, args=(side_files.popleft, helper_cores), daemon=True)
+    side_by_side = kernels_run_side_by_side()
+    if side_by_side:
         helper.start()
     else:  # the side files first, on this thread
         make(side_files.popleft)
     try:
-        # The graph, the edge paths and what `segmap path --segmentation`
-        # reloads all come from one planner, built once here.
-        planner = Planner.from_segmentation(segmentation)
-        graphml = graphml_bytes(topological_graph(segmentation, planner))
-        paths = paths_json_bytes(segmentation, planner)
-        make(side_files.pop)
+        with kernel_threads(cores - helper_cores) if side_by_side else nullcontext():
+            # The graph, the edge paths and what `segmap path --segmentation`
+            # reloads all come from one planner, built once here.
+            planner = Planner.from_segmentation(segmentation)
+            graphml = graphml_bytes(topological_graph(segmentation, planner))
+            paths = paths_json_bytes(segmentation, planner)
+            make(side_files.pop)
     except BaseException:
         side_files.clear()
         raise

@@ -145,6 +145,41 @@ def test_render_outputs_raises_what_either_thread_raises(failing, monkeypatch):
         writers.render_outputs(segmentation, include_timings=False)
 
 
+def test_the_two_writing_threads_share_the_cores_and_give_one_threads_bytes(monkeypatch):
+    import threading
+
+    import numba
+
+    from segmap import threads, writers
+
+    if numba.config.NUMBA_NUM_THREADS < 2 or not threads.kernels_run_side_by_side():
+        pytest.skip("the files are made on two threads only with two cores and a thread-safe layer")
+    segmentation = segment(load_map(REPO / "maps" / "office_cluttered.yaml"))
+    seen = {}
+    planner_build = writers.Planner.from_segmentation
+    draw_images = writers._images
+
+    def watched(name, func):
+        def call(*args, **kwargs):
+            seen[name] = (threading.current_thread() is threading.main_thread(),
+                          numba.get_num_threads())
+            return func(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(writers.Planner, "from_segmentation", watched("planner", planner_build))
+    monkeypatch.setattr(writers, "_images", watched("images", draw_images))
+    numba.set_num_threads(2)
+    both = writers.render_outputs(segmentation, include_timings=False)
+    # Each thread its own core; the caller's count is back afterwards.
+    assert seen == {"planner": (True, 1), "images": (False, 1)}
+    assert numba.get_num_threads() == 2
+    monkeypatch.setattr(writers, "kernels_run_side_by_side", lambda: False)
+    seen.clear()
+    one = writers.render_outputs(segmentation, include_timings=False)
+    assert seen == {"planner": (True, 2), "images": (True, 2)}
+    assert one == both
+
+
 def test_many_regions_share_colours_only_where_they_do_not_touch():
     from segmap.borders import touching_pairs
     from segmap.writers import PALETTE_REGIONS, region_colour_ids
