@@ -69,42 +69,41 @@ def label_outlines(labels):
     height, width = labels.shape
     n_vertices = (height + 1) * (width + 1)
     # Pieces: union-find over 4-neighbours of equal label, the root of each
-    # piece its first cell.
-    parent = np.arange(height * width, dtype=np.int32)
-    for r in range(height):
-        for c in range(width):
-            v = labels[r, c]
-            if v <= 0:
-                continue
-            i = r * width + c
-            if c + 1 < width and labels[r, c + 1] == v:
-                a = find_root(parent, i)
-                b = find_root(parent, i + 1)
-                if a != b:
-                    parent[max(a, b)] = min(a, b)
-            if r + 1 < height and labels[r + 1, c] == v:
-                a = find_root(parent, i)
-                b = find_root(parent, i + width)
-                if a != b:
-                    parent[max(a, b)] = min(a, b)
-    # Boundary edges, one bit per direction at their start corner: east 1,
-    # north 2, west 4, south 8.
+    # piece its first cell; in the same raster pass, the boundary edges, one
+    # bit per direction at their start corner: east 1, north 2, west 4, south 8.
+    parent = np.empty(height * width, dtype=np.int32)
     present = np.zeros(n_vertices, dtype=np.uint8)
     n_edges = 0
     for r in range(height):
         for c in range(width):
             v = labels[r, c]
+            i = r * width + c
+            parent[i] = i
             if v <= 0:
                 continue
+            # A cell joins the piece of its left or upper neighbour; only
+            # where both have its label may two pieces meet.
+            left = c > 0 and labels[r, c - 1] == v
+            up = r > 0 and labels[r - 1, c] == v
+            if left:
+                parent[i] = find_root(parent, i - 1)
+                if up:
+                    a = parent[i]
+                    b = find_root(parent, i - width)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+                        parent[i] = min(a, b)
+            elif up:
+                parent[i] = find_root(parent, i - width)
             top = r * (width + 1) + c          # corner (r, c)
             bottom = top + width + 1           # corner (r + 1, c)
-            if r == 0 or labels[r - 1, c] != v:
+            if not up:
                 present[top + 1] |= 4          # the top side, west from (r, c + 1)
                 n_edges += 1
             if r == height - 1 or labels[r + 1, c] != v:
                 present[bottom] |= 1           # the bottom side, east from (r + 1, c)
                 n_edges += 1
-            if c == 0 or labels[r, c - 1] != v:
+            if not left:
                 present[top] |= 8              # the left side, south from (r, c)
                 n_edges += 1
             if c == width - 1 or labels[r, c + 1] != v:
