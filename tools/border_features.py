@@ -195,15 +195,17 @@ def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None
 
     original = api.fuse_by_saddle
 
-    def fuse(partition, pairs, saddles, side_peaks, ratio, convexity=None):
-        return original(partition, pairs, saddles, side_peaks, min(ratio, floor), convexity)
+    def fuse(partition, pairs, saddles, side_peaks, ratio, convexity=None, *passages):
+        # The furniture passages (and their own ratio) pass through unchanged.
+        return original(partition, pairs, saddles, side_peaks, min(ratio, floor), convexity,
+                        *passages)
 
     adjacency = api.label_adjacency
 
-    def snapped_adjacency(basin_labels, distance):
+    def snapped_adjacency(basin_labels, distance, **options):
         if snap:
             snap_borders(basin_labels, lines, round(snap_reach / grid.resolution), snap)
-        return adjacency(basin_labels, distance)
+        return adjacency(basin_labels, distance, **options)
 
     saved = api.ConvexityTest, api.fuse_by_saddle, api.label_adjacency
     api.ConvexityTest, api.fuse_by_saddle, api.label_adjacency = factory, fuse, snapped_adjacency
