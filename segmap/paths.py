@@ -55,9 +55,10 @@ from .grid import FREE, OCCUPIED
 from .io import image_origin
 from .jsontext import dumps_with_raw, json_bytes, placeholder, point_list_texts
 from .kernels.labels import components
-from .kernels.paths import (ascent_of, chain_measures, descent_field, drop_collinear,
-                            point_clearances, point_components, polyline_clearances,
-                            pull_keeping_clearance, shared_tail, widest_cell_path)
+from .kernels.paths import (ascent_of, block_centres, chain_measures, descent_field,
+                            drop_collinear, point_clearances, point_components,
+                            polyline_clearances, pull_keeping_clearance, shared_tail,
+                            widest_cell_path)
 
 COSTS = ("length", "clearance")
 #: Decimals kept on every metric value of the graph and path files (micrometres).
@@ -267,14 +268,8 @@ class Planner:
         # (clutter the mean-shift looks through), the clearest free cell of
         # the block stands in for it; a block without one has no pose (NaN)
         # and paths skip it, the repair taking them around the obstacle.
-        n = self.working_shape[0] * self.working_shape[1]
-        rows, cols = np.divmod(np.arange(n, dtype=np.int64), self.working_shape[1])
-        half = (self.factor - 1) / 2.0
-        pose_rows = (rows * self.factor + half).astype(np.float64)
-        pose_cols = (cols * self.factor + half).astype(np.float64)
-        used = self.steps >= 0
-        clear = point_clearances(self.passable, self.distance_m, pose_rows[used], pose_cols[used])
-        blocked = np.flatnonzero(used)[clear < 0]
+        pose_rows, pose_cols, blocked = block_centres(self.passable, self.distance_m, self.steps,
+                                                      self.factor, self.working_shape[1])
         if blocked.size:
             best = self._clearest_map_cell_of(blocked)
             found = best >= 0

@@ -153,6 +153,42 @@ def point_clearances(passable, distance, rows, cols):
 
 
 @njit(cache=True, nogil=True)
+def block_centres(passable, distance, steps, factor, working_width):
+    """The centre of every working cell's block of map cells, and the blocks whose centre is blocked.
+
+    Parameters
+    ----------
+    passable, distance : ndarray, shape (H, W)
+    steps : ndarray of int, shape (n_working,)
+        The mean-shift's steps (a cell with a chain has ``steps >= 0``).
+    factor, working_width : int
+        Map cells per working cell, working cells per row.
+
+    Returns
+    -------
+    rows, cols : ndarray of float64, shape (n_working,)
+        Fractional map ``(row, col)`` of each block's centre.
+    blocked : ndarray of int64
+        The working cells with a chain whose centre lies in no passable
+        cell's square (:func:`point_clearances` below 0), in order.
+    """
+    n = steps.shape[0]
+    half = (factor - 1) / 2.0
+    rows = np.empty(n)
+    cols = np.empty(n)
+    blocked = np.empty(n, dtype=np.int64)
+    count = 0
+    for w in range(n):
+        r = w // working_width
+        rows[w] = r * factor + half
+        cols[w] = (w - r * working_width) * factor + half
+        if steps[w] >= 0 and _point_clearance(passable, distance, rows[w], cols[w]) < 0.0:
+            blocked[count] = w
+            count += 1
+    return rows, cols, blocked[:count]
+
+
+@njit(cache=True, nogil=True)
 def string_pull(passable, distance, rows, cols):
     """Indices of the points kept when a free polyline is pulled taut.
 
