@@ -528,19 +528,41 @@ def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance,
     lowest = np.full(n_open, -1.0)
     heap = [(0.0, 0.0, np.int64(0))]
     heap.pop()
-    # The search starts from the seeds next to open cells, each queued once.
-    queued = np.zeros(n, dtype=np.bool_)
+    # A seed's only step is into an open cell beside it, so the search starts
+    # from the open cells beside seeds, each entered from the seed the queue
+    # of seeds would have settled it from: the widest, then shortest step, and
+    # among equal ones the seed that queue takes first (the clearest, then the
+    # first in raster order). Any path through other open cells is at least
+    # two cells long, so it never ties with such a step.
     for k in range(n_open):
-        r = cells[k] // width
-        c = cells[k] - r * width
+        i = cells[k]
+        r = i // width
+        c = i - r * width
+        best = -1
         for d in range(8):
             rr = r + _NEIGHBOUR_ROWS[d]
             cc = c + _NEIGHBOUR_COLS[d]
-            if 0 <= rr < height and 0 <= cc < width:
-                j = rr * width + cc
-                if basin[j] >= 0 and slot[j] < 0 and not queued[j]:
-                    queued[j] = True
-                    heapq.heappush(heap, (-flat_distance[j], 0.0, j))
+            if rr < 0 or rr >= height or cc < 0 or cc >= width:
+                continue
+            j = rr * width + cc
+            if basin[j] < 0 or slot[j] >= 0:
+                continue
+            if labels[k] >= 0 and labels[k] != basin[j]:
+                continue
+            nb = min(flat_distance[j], flat_distance[i])
+            nd = _NEIGHBOUR_COSTS[d]
+            if best < 0 or nb > lowest[k] or (nb == lowest[k] and (
+                    nd < length[k] or (nd == length[k] and (
+                        flat_distance[j] > flat_distance[best] or (
+                            flat_distance[j] == flat_distance[best] and j < best))))):
+                best = j
+                lowest[k] = nb
+                length[k] = nd
+        if best >= 0:
+            parent[k] = best
+            root[k] = best
+            basin[i] = basin[best]
+            heapq.heappush(heap, (-lowest[k], length[k], i))
     fixed = np.zeros(n_open, dtype=np.bool_)
     _descend(heap, labels, flat_distance, width, height, slot, basin, parent, root, length,
              lowest, fixed, False)
