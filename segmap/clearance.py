@@ -20,12 +20,17 @@ import numpy as np
 from .geometry import bounding_box
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
-                             inscribed_radii, label_maxima, lookup, pool_blocks)
+                             inscribed_radii, label_boxes, label_maxima, lookup, pool_blocks)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
 #: is structure, and it is what makes them doors).
 COMPACT_CLUTTER = 2.0
+#: An obstacle that fits in a box whose diagonal is at most ``sigma`` (the scale of clearance) is
+#: clutter whatever its shape: the edge of a chair or a desk, or a person, seen by a scanner as a
+#: thin stroke a few decimetres long, is too short to be a piece of wall. False judges such
+#: strokes by their compactness alone (the rule before; for the ablation).
+CLUTTER_WITHIN_SIGMA = True
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
@@ -97,12 +102,14 @@ def outside_space(cells):
 
 
 def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None,
-                  outside=None):
+                  outside=None, clutter_extent=None):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
     Clutter is left out: the 8-connected components of these cells of at most
-    ``clutter_area`` m^2 that are compact (see :func:`remove_small_components`),
-    such as furniture, noise and single unobserved cells inside a room. The
+    ``clutter_area`` m^2 that are compact, or that fit in a box whose diagonal
+    is at most ``clutter_extent`` metres, whatever their shape (see
+    :func:`remove_small_components`), such as furniture, noise and single
+    unobserved cells inside a room. The
     unknown space around a map (:func:`outside_space`) is never clutter, even
     where a speck of it is all that touches the grid's edge (pass ``outside``
     when it is known already).
@@ -111,20 +118,34 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
     if unknown == "occupied":
         obstacles |= grid.cells == UNKNOWN
     if clutter_area > 0:
-        obstacles = remove_small_components(obstacles, clutter_area / grid.resolution ** 2,
-                                            clutter_elongation)
+        obstacles = remove_small_components(
+            obstacles, clutter_area / grid.resolution ** 2, clutter_elongation,
+            None if clutter_extent is None else clutter_extent / grid.resolution)
         if unknown == "occupied":
             obstacles |= outside_space(grid.cells) if outside is None else outside
     return obstacles
 
 
-def remove_small_components(mask, max_cells, max_elongation=None):
+def structure_mask(grid, params, outside=None):
+    """The obstacles the stages see for ``params``: :func:`obstacle_mask` without its clutter.
+
+    Clutter is compact (:data:`COMPACT_CLUTTER`) or shorter than ``params.sigma``
+    (:data:`CLUTTER_WITHIN_SIGMA`), and at most ``params.clutter_area``.
+    """
+    return obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER, outside,
+                         params.sigma if CLUTTER_WITHIN_SIGMA else None)
+
+
+def remove_small_components(mask, max_cells, max_elongation=None, max_extent=None):
     """``mask`` without its 8-connected components of at most ``max_cells`` cells.
 
     With ``max_elongation``, a component is removed only if it is also compact:
     its area is at most ``max_elongation`` times that of its largest inscribed
     disc. A table or a plant is compact; a piece of wall between two doors is
-    not, and it is what makes them doors.
+    not, and it is what makes them doors. With ``max_extent`` (cells), one
+    whose bounding box has a diagonal of at most that is removed whatever its
+    shape: the edge of a chair or a desk seen by a scanner is thin, but too
+    short to be a piece of wall.
     """
     if not mask.any():
         return mask
@@ -132,7 +153,7 @@ def remove_small_components(mask, max_cells, max_elongation=None):
     if mask[box].size < mask.size:  # a sparse mask (furniture's claims) is worked on in its box
         kept = np.zeros_like(mask)
         kept[box] = remove_small_components(np.ascontiguousarray(mask[box]), max_cells,
-                                            max_elongation)
+                                            max_elongation, max_extent)
         return kept
     labels = components(np.ascontiguousarray(mask))
     count = int(labels.max()) if labels.size else 0
@@ -149,6 +170,9 @@ def remove_small_components(mask, max_cells, max_elongation=None):
         # than the image, one distance transform over the box holding them all
         # gives each its own.
         doubtful = small & (sizes > max_elongation * np.pi)
+        if max_extent is not None and doubtful.any():
+            top, left, bottom, right = label_boxes(labels, doubtful, count)
+            doubtful &= np.hypot(bottom - top + 1, right - left + 1) > max_extent
         if doubtful.any():
             radius = inscribed_radii(labels, doubtful, count, labels.size)
             if radius.size == 0:
@@ -245,7 +269,7 @@ def build_working_grid(grid, params):
     factor = working_factor(grid.resolution, params.working_resolution)
     resolution = grid.resolution * factor
     outside = outside_space(grid.cells)
-    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER, outside)
+    obstacles = structure_mask(grid, params, outside)
     coarse_obstacle, fraction = pool(obstacles, factor)
     d_tilde = clearance(fraction, params.sigma / resolution)
     safe = ~coarse_obstacle & (d_tilde > params.safe_threshold)

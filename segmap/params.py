@@ -69,10 +69,11 @@ class Params:
     clutter_area : float
         Compact occupied components (8-connected) of at most this area in m^2
         are clutter: scan noise, tables, pillars (see
-        :func:`segmap.clearance.obstacle_mask`). They do not shape the regions
-        (clearance, shifts, fill order and fusion ignore them), since a room
-        with a table in it is still one room. 0 treats every obstacle as
-        structure.
+        :func:`segmap.clearance.obstacle_mask`); so are thin ones no longer
+        than ``sigma`` (the edge of a chair or a desk as a scanner sees it).
+        They do not shape the regions (clearance, shifts, fill order and
+        fusion ignore them), since a room with a table in it is still one
+        room. 0 treats every obstacle as structure.
     sliver_width : float or None
         The narrowest passage, in metres: free space narrower than about this
         is no passage for a robot or a person (a scan leaking through gaps in

@@ -220,8 +220,10 @@ def test_distance_to_false_is_the_exact_distance_with_the_edge_as_an_obstacle(se
         numba.set_num_threads(threads)
 
 
-@pytest.mark.parametrize("max_cells, max_elongation", [(40, 2.0), (400, 8.0), (30, None)])
-def test_remove_small_components_keeps_large_and_elongated_ones(max_cells, max_elongation):
+@pytest.mark.parametrize("max_cells, max_elongation, max_extent", [
+    (40, 2.0, None), (400, 8.0, None), (30, None, None), (40, 2.0, 8.0), (400, 2.0, 12.0)])
+def test_remove_small_components_keeps_large_and_elongated_ones(max_cells, max_elongation,
+                                                                max_extent):
     from scipy import ndimage
 
     from segmap.clearance import remove_small_components
@@ -229,14 +231,39 @@ def test_remove_small_components_keeps_large_and_elongated_ones(max_cells, max_e
     rng = np.random.default_rng(5)
     mask = ndimage.binary_opening(rng.random((120, 150)) < 0.45)
     labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
-    kept = remove_small_components(mask, max_cells, max_elongation)
+    kept = remove_small_components(mask, max_cells, max_elongation, max_extent)
+    boxes = ndimage.find_objects(labels)
+    short = 0
     for k in range(1, count + 1):
         piece = labels == k
         size = int(piece.sum())
         radius = ndimage.distance_transform_edt(np.pad(piece, 1))[1:-1, 1:-1].max()
         compact = max_elongation is None or size <= max_elongation * np.pi * max(radius, 0.5) ** 2
+        rows, cols = boxes[k - 1]
+        if max_extent is not None and np.hypot(rows.stop - rows.start,
+                                               cols.stop - cols.start) <= max_extent:
+            short += not compact
+            compact = True  # too short to be a piece of wall, whatever its shape
         assert kept[piece].all() == (not (size <= max_cells and compact))
         assert kept[piece].all() or not kept[piece].any()
+    assert max_extent is None or short > 0  # the case is exercised
+
+
+def test_a_row_of_chair_edges_does_not_split_a_room(monkeypatch):
+    # Strokes 0.4 m long and 0.1 m thick across a room, 0.35 m apart: thin, so not compact,
+    # but shorter than sigma, so clutter and not a wall with doors in it.
+    from segmap import clearance
+
+    cells = np.full((120, 241), FREE, dtype=np.uint8)
+    cells[:2, :] = cells[-2:, :] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    for r0 in range(6, 114, 15):
+        cells[r0:r0 + 8, 119:121] = OCCUPIED
+    grid = OccupancyGrid(cells, 0.05)
+    result = segment(grid, Params())
+    assert result.n_regions == 1 and result.labels[60, 60] == result.labels[60, 180]
+    monkeypatch.setattr(clearance, "CLUTTER_WITHIN_SIGMA", False)
+    assert segment(grid, Params()).n_regions == 2
 
 
 def _empty_hall(size):

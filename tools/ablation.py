@@ -39,6 +39,8 @@ VARIANTS = [
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
     ("clutter of any shape (no compactness test)", {"clearance.COMPACT_CLUTTER": None}),
+    ("short thin strokes judged by their compactness alone (no length test)",
+     {"clearance.CLUTTER_WITHIN_SIGMA": False}),
     ("free cells only (clutter and furniture not labelled)", {"labelling": "free"}),
     ("furniture outlines: convex hull only, no rectangles", {"furniture.OUTLINE_RECTANGULARITY": 1.0}),
     ("no minimum region area", {"min_region_area": 0.0}),

@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT))
 
 from segmap import api  # noqa: E402
 from segmap import fusion  # noqa: E402
-from segmap.clearance import COMPACT_CLUTTER, obstacle_mask  # noqa: E402
+from segmap.clearance import structure_mask  # noqa: E402
 from segmap.evaluation import evaluate_pair, ground_truth_rooms, read_ground_truth  # noqa: E402
 from segmap.fusion import ConvexityTest, _solidity, _stack, near_border_widths  # noqa: E402
 from segmap.io import load_map  # noqa: E402
@@ -178,7 +178,7 @@ def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None
     any of them.
     """
     grid = image if hasattr(image, "cells") else load_map(image, resolution=0.05, free_above=250)
-    obstacles = obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER)
+    obstacles = structure_mask(grid, params)
     lines = wall_lines(obstacles, grid.resolution, wall_params)
     pieces = lines.openings | (lines.extensions if snap and 1 in snap else False)
     on_line = near_openings(pieces, grid.resolution, (wall_params or WallParams()).line_distance)

@@ -77,6 +77,32 @@ def _row_distances(column, dist, r):
 
 
 @njit(cache=True, nogil=True)
+def label_boxes(labels, wanted, n_labels):
+    """The bounding box of each wanted label: first and last row and column.
+
+    Returns
+    -------
+    top, left, bottom, right : ndarray of int64, shape (n_labels + 1,)
+        Inclusive bounds; ``bottom`` is -1 for a label that is not wanted or
+        has no cell.
+    """
+    height, width = labels.shape
+    top = np.full(n_labels + 1, height, dtype=np.int64)
+    left = np.full(n_labels + 1, width, dtype=np.int64)
+    bottom = np.full(n_labels + 1, -1, dtype=np.int64)
+    right = np.full(n_labels + 1, -1, dtype=np.int64)
+    for r in range(height):
+        for c in range(width):
+            k = labels[r, c]
+            if k > 0 and wanted[k]:
+                top[k] = min(top[k], r)
+                bottom[k] = max(bottom[k], r)
+                left[k] = min(left[k], c)
+                right[k] = max(right[k], c)
+    return top, left, bottom, right
+
+
+@njit(cache=True, nogil=True)
 def inscribed_radii(labels, wanted, n_labels, max_work):
     """The largest :func:`distance_to_false` of each wanted label's own cells (its inscribed disc).
 
@@ -100,18 +126,7 @@ def inscribed_radii(labels, wanted, n_labels, max_work):
         0 for the labels not wanted.
     """
     height, width = labels.shape
-    top = np.full(n_labels + 1, height, dtype=np.int64)
-    left = np.full(n_labels + 1, width, dtype=np.int64)
-    bottom = np.full(n_labels + 1, -1, dtype=np.int64)
-    right = np.full(n_labels + 1, -1, dtype=np.int64)
-    for r in range(height):
-        for c in range(width):
-            k = labels[r, c]
-            if k > 0 and wanted[k]:
-                top[k] = min(top[k], r)
-                bottom[k] = max(bottom[k], r)
-                left[k] = min(left[k], c)
-                right[k] = max(right[k], c)
+    top, left, bottom, right = label_boxes(labels, wanted, n_labels)
     work = 0
     for k in range(1, n_labels + 1):
         if bottom[k] >= 0:
