@@ -36,7 +36,9 @@ class Params:
         D~ = 1 - (C * G), in metres (paper eq. 2). Larger values make only wide
         open areas count as highly clear. It also sets how far behind a border
         the fusion looks for the space widening: the Gaussian's own reach, about
-        three sigma.
+        three sigma; and the longest obstacle that is clutter whatever its shape
+        (an obstacle of at most ``clutter_area`` that fits in a box with a
+        diagonal of sigma: the edge of a chair, a desk, a person).
     safe_threshold : float
         t_s in [0, 1): free cells with D~ above it are safe and take part in the
         mean-shift; the rest are reached only by the fill.
