@@ -20,7 +20,7 @@ import numpy as np
 from .geometry import bounding_box
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
-                             inscribed_radii, label_boxes, label_maxima, lookup, pool_blocks)
+                             label_boxes, label_maxima, lookup, pool_blocks, radii_in_boxes)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
@@ -170,11 +170,13 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
         # than the image, one distance transform over the box holding them all
         # gives each its own.
         doubtful = small & (sizes > max_elongation * np.pi)
-        if max_extent is not None and doubtful.any():
-            top, left, bottom, right = label_boxes(labels, doubtful, count)
-            doubtful &= np.hypot(bottom - top + 1, right - left + 1) > max_extent
         if doubtful.any():
-            radius = inscribed_radii(labels, doubtful, count, labels.size)
+            top, left, bottom, right = label_boxes(labels, doubtful, count)
+            if max_extent is not None:
+                doubtful &= np.hypot(bottom - top + 1, right - left + 1) > max_extent
+                bottom[~doubtful] = -1
+        if doubtful.any():
+            radius = radii_in_boxes(labels, top, left, bottom, right, labels.size)
             if radius.size == 0:
                 box = bounding_box(doubtful[labels], 1)
                 inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)

@@ -125,8 +125,16 @@ def inscribed_radii(labels, wanted, n_labels, max_work):
     ndarray of float64, shape (n_labels + 1,) or (0,)
         0 for the labels not wanted.
     """
-    height, width = labels.shape
     top, left, bottom, right = label_boxes(labels, wanted, n_labels)
+    return radii_in_boxes(labels, top, left, bottom, right, max_work)
+
+
+@njit(cache=True, nogil=True)
+def radii_in_boxes(labels, top, left, bottom, right, max_work):
+    """:func:`inscribed_radii` of the labels whose boxes :func:`label_boxes` gave (``bottom < 0``:
+    not measured)."""
+    height, width = labels.shape
+    n_labels = top.shape[0] - 1
     work = 0
     for k in range(1, n_labels + 1):
         if bottom[k] >= 0:
