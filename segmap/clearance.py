@@ -17,19 +17,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import bounding_box
+from .geometry import bounding_box, disc_offsets
 from .grid import OCCUPIED, UNKNOWN
 from .kernels.labels import (components, count_labels, distance_to_false, gaussian_smooth,
-                             label_boxes, label_maxima, lookup, pool_blocks, radii_in_boxes)
+                             group_boxes, label_boxes, label_maxima, lookup, pool_blocks,
+                             radii_in_boxes)
 
 #: Clutter is compact: its area is at most this many times its largest inscribed disc's (a
 #: round plant is about 1, a square table 1.3; a piece of wall between two doors, 8 or more,
 #: is structure, and it is what makes them doors).
 COMPACT_CLUTTER = 2.0
-#: An obstacle that fits in a box whose diagonal is at most ``sigma`` (the scale of clearance) is
-#: clutter whatever its shape: the edge of a chair or a desk, or a person, seen by a scanner as a
-#: thin stroke a few decimetres long, is too short to be a piece of wall. False judges such
-#: strokes by their compactness alone (the rule before; for the ablation).
+#: An obstacle that fits in a box whose diagonal is at most ``sigma`` (the scale of clearance),
+#: with every obstacle nearer to it than the narrowest passage, is clutter whatever its shape:
+#: the edge of a chair or a desk, or a person, seen by a scanner as a thin stroke a few
+#: decimetres long, is too short to be a piece of wall, while the dashes of a wall scanned with
+#: gaps too narrow to pass are one long obstacle. False judges such strokes by their compactness
+#: alone (the rule before; for the ablation).
 CLUTTER_WITHIN_SIGMA = True
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
@@ -102,12 +105,13 @@ def outside_space(cells):
 
 
 def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation=None,
-                  outside=None, clutter_extent=None):
+                  outside=None, clutter_extent=None, clutter_gap=0.0):
     """Full-resolution obstacle mask: occupied cells, and unknown ones unless ``unknown='free'``.
 
     Clutter is left out: the 8-connected components of these cells of at most
     ``clutter_area`` m^2 that are compact, or that fit in a box whose diagonal
-    is at most ``clutter_extent`` metres, whatever their shape (see
+    is at most ``clutter_extent`` metres, whatever their shape, together with
+    every obstacle less than ``clutter_gap`` metres from them (see
     :func:`remove_small_components`), such as furniture, noise and single
     unobserved cells inside a room. The
     unknown space around a map (:func:`outside_space`) is never clutter, even
@@ -120,7 +124,8 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
     if clutter_area > 0:
         obstacles = remove_small_components(
             obstacles, clutter_area / grid.resolution ** 2, clutter_elongation,
-            None if clutter_extent is None else clutter_extent / grid.resolution)
+            None if clutter_extent is None else clutter_extent / grid.resolution,
+            clutter_gap / grid.resolution)
         if unknown == "occupied":
             obstacles |= outside_space(grid.cells) if outside is None else outside
     return obstacles
@@ -129,14 +134,15 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
 def structure_mask(grid, params, outside=None):
     """The obstacles the stages see for ``params``: :func:`obstacle_mask` without its clutter.
 
-    Clutter is compact (:data:`COMPACT_CLUTTER`) or shorter than ``params.sigma``
-    (:data:`CLUTTER_WITHIN_SIGMA`), and at most ``params.clutter_area``.
+    Clutter is compact (:data:`COMPACT_CLUTTER`) or, with the obstacles nearer to it
+    than the narrowest passage, shorter than ``params.sigma`` (:data:`CLUTTER_WITHIN_SIGMA`),
+    and at most ``params.clutter_area``.
     """
     return obstacle_mask(grid, params.unknown, params.clutter_area, COMPACT_CLUTTER, outside,
-                         params.sigma if CLUTTER_WITHIN_SIGMA else None)
+                         params.sigma if CLUTTER_WITHIN_SIGMA else None, params.passage_width)
 
 
-def remove_small_components(mask, max_cells, max_elongation=None, max_extent=None):
+def remove_small_components(mask, max_cells, max_elongation=None, max_extent=None, max_gap=0.0):
     """``mask`` without its 8-connected components of at most ``max_cells`` cells.
 
     With ``max_elongation``, a component is removed only if it is also compact:
@@ -145,7 +151,10 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
     not, and it is what makes them doors. With ``max_extent`` (cells), one
     whose bounding box has a diagonal of at most that is removed whatever its
     shape: the edge of a chair or a desk seen by a scanner is thin, but too
-    short to be a piece of wall.
+    short to be a piece of wall. Unless, with ``max_gap`` (cells), it lies in
+    a group of components less than that apart whose box is longer: the
+    dashes of a wall scanned with gaps narrower than any passage are one
+    wall.
     """
     if not mask.any():
         return mask
@@ -153,7 +162,7 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
     if mask[box].size < mask.size:  # a sparse mask (furniture's claims) is worked on in its box
         kept = np.zeros_like(mask)
         kept[box] = remove_small_components(np.ascontiguousarray(mask[box]), max_cells,
-                                            max_elongation, max_extent)
+                                            max_elongation, max_extent, max_gap)
         return kept
     labels = components(np.ascontiguousarray(mask))
     count = int(labels.max()) if labels.size else 0
@@ -171,10 +180,17 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
         # gives each its own.
         doubtful = small & (sizes > max_elongation * np.pi)
         if doubtful.any():
-            top, left, bottom, right = label_boxes(labels, doubtful, count)
+            # Every label's box where short pieces are grouped with their neighbours.
+            grouped = max_extent is not None and max_gap > 0
+            top, left, bottom, right = label_boxes(
+                labels, np.ones_like(doubtful) if grouped else doubtful, count)
             if max_extent is not None:
-                doubtful &= np.hypot(bottom - top + 1, right - left + 1) > max_extent
-                bottom[~doubtful] = -1
+                short = doubtful & (np.hypot(bottom - top + 1, right - left + 1) <= max_extent)
+                if grouped and short.any():
+                    short &= ~_in_long_groups(labels, short, (top, left, bottom, right),
+                                              max_extent, max_gap)
+                doubtful &= ~short
+            bottom = np.where(doubtful, bottom, -1)
         if doubtful.any():
             radius = radii_in_boxes(labels, top, left, bottom, right, labels.size)
             if radius.size == 0:
@@ -184,6 +200,14 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
             k = np.flatnonzero(doubtful)
             small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
     return mask & ~lookup(small, labels, False)
+
+
+def _in_long_groups(labels, pieces, boxes, max_extent, gap):
+    # Which of ``pieces`` (a flag per label) lie in a group whose box has a diagonal over
+    # ``max_extent``: a piece and every obstacle with at most ``gap`` free cells between them
+    # are one group, and so on through the pieces among them (a chain of dashes is one wall).
+    top, left, bottom, right = group_boxes(labels, pieces, *boxes, disc_offsets(gap + 1.0))
+    return pieces & (np.hypot(bottom - top + 1, right - left + 1) > max_extent)
 
 
 def working_factor(map_resolution, working_resolution):

@@ -156,7 +156,7 @@ def opening(mask, radius):
     kept = np.zeros(mask.shape, dtype=bool)
     inside = np.ascontiguousarray(mask[box])
     if radius <= SCANNED_RADIUS:
-        kept[box] = disc_opening(inside, _disc_offsets(radius))
+        kept[box] = disc_opening(inside, disc_offsets(radius))
     else:
         kept[box] = inside & within(distance_to_false(inside) > radius, radius)
     return kept
@@ -168,7 +168,7 @@ def opening(mask, radius):
 SCANNED_RADIUS = 12.0
 
 
-def _disc_offsets(radius):
+def disc_offsets(radius):
     """(row, col) offsets of a disc of ``radius`` cells, nearest first (int64, k x 2)."""
     reach = int(np.floor(radius))
     rows, cols = np.mgrid[-reach:reach + 1, -reach:reach + 1]
@@ -196,7 +196,7 @@ def thin_parts(mask, distance, radius, min_cells):
     -------
     ndarray of bool, shape (H, W)
     """
-    thin = out_of_reach(distance, float(radius), _disc_offsets(radius)) & mask
+    thin = out_of_reach(distance, float(radius), disc_offsets(radius)) & mask
     return large_pieces(thin, int(np.ceil(min_cells)))
 
 
@@ -207,7 +207,7 @@ def within(targets, radius):
     if box is None:
         return result
     if radius <= SCANNED_RADIUS:
-        result[box] = disc_dilation(np.ascontiguousarray(targets[box]), _disc_offsets(radius))
+        result[box] = disc_dilation(np.ascontiguousarray(targets[box]), disc_offsets(radius))
         return result
     pad = int(np.ceil(radius)) + 1
     away = np.pad(~targets[box], pad, constant_values=True)

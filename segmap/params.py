@@ -72,7 +72,9 @@ class Params:
         Compact occupied components (8-connected) of at most this area in m^2
         are clutter: scan noise, tables, pillars (see
         :func:`segmap.clearance.obstacle_mask`); so are thin ones no longer
-        than ``sigma`` (the edge of a chair or a desk as a scanner sees it).
+        than ``sigma`` together with the obstacles within ``sliver_width`` of
+        them (the edge of a chair or a desk as a scanner sees it, but not the
+        dashes of a wall).
         They do not shape the regions (clearance, shifts, fill order and
         fusion ignore them), since a room with a table in it is still one
         room. 0 treats every obstacle as structure.
@@ -84,8 +86,9 @@ class Params:
         region (the fill does not enter them), so a room does not reach
         through its wall. Claimed furniture thinner than this is a slanted
         wall's stair steps, not furniture, and a room's cells within twice
-        this of its doorway are left out of its outline. ``None`` labels all
-        free space that the fill reaches.
+        this of its doorway are left out of its outline, and obstacles closer
+        together than this are judged as one when a short one could be clutter.
+        ``None`` labels all free space that the fill reaches.
     fusion_ratio : float or None
         Fuse neighbouring regions while the widest point of their border is
         at least this fraction of the widest point near it on either side

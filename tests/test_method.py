@@ -266,6 +266,19 @@ def test_a_row_of_chair_edges_does_not_split_a_room(monkeypatch):
     assert segment(grid, Params()).n_regions == 2
 
 
+@pytest.mark.parametrize("dash, gap", [(6, 2), (8, 3), (6, 4), (9, 1)])
+def test_a_wall_scanned_as_dashes_still_separates_two_rooms(dash, gap):
+    # Each dash is shorter than sigma, but the gaps are no wider than the narrowest passage
+    # (0.2 m): the dashes are one wall, not a row of chair edges.
+    cells = np.full((120, 241), FREE, dtype=np.uint8)
+    cells[:2, :] = cells[-2:, :] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    for r0 in range(2, 118, dash + gap):
+        cells[r0:r0 + dash, 119:121] = OCCUPIED
+    result = segment(OccupancyGrid(cells, 0.05), Params())
+    assert result.labels[60, 60] != result.labels[60, 180]
+
+
 def _empty_hall(size):
     cells = np.full((size, size), FREE, dtype=np.uint8)
     cells[:3], cells[-3:], cells[:, :3], cells[:, -3:] = OCCUPIED, OCCUPIED, OCCUPIED, OCCUPIED

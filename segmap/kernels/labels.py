@@ -103,6 +103,64 @@ def label_boxes(labels, wanted, n_labels):
 
 
 @njit(cache=True, nogil=True)
+def group_boxes(labels, pieces, top, left, bottom, right, offsets):
+    """The box of each piece's group: labels within a disc of each other, around the pieces.
+
+    A wanted piece and every label with a cell at one of the ``offsets`` from
+    one of its cells are one group, and so on through the pieces among them;
+    only the pieces' cells are looked around, so the work is theirs times the
+    disc.
+
+    Parameters
+    ----------
+    labels : ndarray of int32, shape (H, W)
+        1 .. n_labels, 0 for none.
+    pieces : ndarray of bool, shape (n_labels + 1,)
+    top, left, bottom, right : ndarray of int64, shape (n_labels + 1,)
+        Every label's box (:func:`label_boxes`).
+    offsets : ndarray of int64, shape (k, 2)
+
+    Returns
+    -------
+    top, left, bottom, right : ndarray of int64, shape (n_labels + 1,)
+        The box of each label's group (its own box where it is alone).
+    """
+    height, width = labels.shape
+    n_labels = pieces.shape[0] - 1
+    parent = np.arange(n_labels + 1)
+    for a in range(1, n_labels + 1):
+        if not pieces[a] or bottom[a] < 0:
+            continue
+        for r in range(top[a], bottom[a] + 1):
+            for c in range(left[a], right[a] + 1):
+                if labels[r, c] != a:
+                    continue
+                for k in range(offsets.shape[0]):
+                    rr = r + offsets[k, 0]
+                    cc = c + offsets[k, 1]
+                    if 0 <= rr < height and 0 <= cc < width:
+                        b = labels[rr, cc]
+                        if b > 0 and b != a:
+                            x = find_root(parent, a)
+                            y = find_root(parent, b)
+                            if x != y:
+                                parent[max(x, y)] = min(x, y)
+    g_top, g_left = top.copy(), left.copy()
+    g_bottom, g_right = bottom.copy(), right.copy()
+    for k in range(1, n_labels + 1):
+        g = find_root(parent, k)
+        if g != k and bottom[k] >= 0:
+            g_top[g] = min(g_top[g], top[k])
+            g_left[g] = min(g_left[g], left[k])
+            g_bottom[g] = max(g_bottom[g], bottom[k])
+            g_right[g] = max(g_right[g], right[k])
+    for k in range(1, n_labels + 1):
+        g = find_root(parent, k)
+        g_top[k], g_left[k], g_bottom[k], g_right[k] = g_top[g], g_left[g], g_bottom[g], g_right[g]
+    return g_top, g_left, g_bottom, g_right
+
+
+@njit(cache=True, nogil=True)
 def inscribed_radii(labels, wanted, n_labels, max_work):
     """The largest :func:`distance_to_false` of each wanted label's own cells (its inscribed disc).
 
