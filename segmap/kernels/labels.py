@@ -672,20 +672,42 @@ def near_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders
         rows = min(high_r[g] + max_steps, height - 1) - max(low_r[g] - max_steps, 0) + 1
         cols = min(high_c[g] + max_steps, width - 1) - max(low_c[g] - max_steps, 0) + 1
         work[g] = rows * cols
-    # The groups are dealt into parts by the size of their boxes, largest first to the least
-    # loaded, and the parts run in parallel: a plain split of the groups would give one thread
-    # the large ones. More parts than threads, so that any number of threads shares them; two
-    # where the parts' queues would take more than two cells' room per map cell (many large
-    # boxes: each holds at most the map).
+    # Groups whose seeds share a side of a border update that border's peak, so they run in
+    # one part, one after another: in two parts at once, one could overwrite the other's larger
+    # value. (A long border of a label has seeds in groups far apart.)
+    owner = np.full(2 * n_borders, -1, dtype=np.int64)
+    joined = np.arange(n_groups)
+    for k in range(m):
+        key = 2 * seed_border[k] + seed_side[k]
+        if owner[key] < 0:
+            owner[key] = group[k]
+        else:
+            a = find_root(joined, owner[key])
+            b = find_root(joined, group[k])
+            if a != b:
+                joined[max(a, b)] = min(a, b)
+    together = np.empty(n_groups, dtype=np.int64)
+    joined_work = np.zeros(n_groups, dtype=np.int64)
+    for g in range(n_groups):
+        together[g] = find_root(joined, g)
+        joined_work[together[g]] += work[g]
+    # The joined groups are dealt into parts by the size of their boxes, largest first to the
+    # least loaded, and the parts run in parallel: a plain split of the groups would give one
+    # thread the large ones. More parts than threads, so that any number of threads shares
+    # them; two where the parts' queues would take more than two cells' room per map cell
+    # (many large boxes: each holds at most the map).
     for parts in (_WAVE_PARTS, 2):
         part_of = np.empty(n_groups, dtype=np.int64)
         load = np.zeros(parts, dtype=np.int64)
+        for g in np.argsort(-joined_work, kind="mergesort"):
+            if together[g] == g:
+                p = np.argmin(load)
+                part_of[g] = p
+                load[p] += joined_work[g]
         room = np.zeros(parts + 1, dtype=np.int64)  # a part's queue holds its largest box
-        for g in np.argsort(-work, kind="mergesort"):
-            p = np.argmin(load)
-            part_of[g] = p
-            load[p] += work[g]
-            room[p + 1] = max(room[p + 1], work[g])
+        for g in range(n_groups):
+            part_of[g] = part_of[together[g]]
+            room[part_of[g] + 1] = max(room[part_of[g] + 1], work[g])
         _row_starts(room)
         if room[parts] <= 2 * n:
             break
