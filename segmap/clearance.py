@@ -28,8 +28,8 @@ from .kernels.labels import (components, count_labels, distance_to_false, gaussi
 #: is structure, and it is what makes them doors).
 COMPACT_CLUTTER = 2.0
 #: An obstacle that fits in a box whose diagonal is at most ``sigma`` (the scale of clearance),
-#: with every obstacle nearer to it than the narrowest passage, is clutter whatever its shape:
-#: the edge of a chair or a desk, or a person, seen by a scanner as a thin stroke a few
+#: with every obstacle no farther from it than the narrowest passage, is clutter whatever its
+#: shape: the edge of a chair or a desk, or a person, seen by a scanner as a thin stroke a few
 #: decimetres long, is too short to be a piece of wall, while the dashes of a wall scanned with
 #: gaps too narrow to pass are one long obstacle. False judges such strokes by their compactness
 #: alone (the rule before; for the ablation).
@@ -111,7 +111,7 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
     Clutter is left out: the 8-connected components of these cells of at most
     ``clutter_area`` m^2 that are compact, or that fit in a box whose diagonal
     is at most ``clutter_extent`` metres, whatever their shape, together with
-    every obstacle less than ``clutter_gap`` metres from them (see
+    every obstacle at most ``clutter_gap`` metres of free space away (see
     :func:`remove_small_components`), such as furniture, noise and single
     unobserved cells inside a room. The
     unknown space around a map (:func:`outside_space`) is never clutter, even
@@ -134,7 +134,7 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
 def structure_mask(grid, params, outside=None):
     """The obstacles the stages see for ``params``: :func:`obstacle_mask` without its clutter.
 
-    Clutter is compact (:data:`COMPACT_CLUTTER`) or, with the obstacles nearer to it
+    Clutter is compact (:data:`COMPACT_CLUTTER`) or, with the obstacles no farther from it
     than the narrowest passage, shorter than ``params.sigma`` (:data:`CLUTTER_WITHIN_SIGMA`),
     and at most ``params.clutter_area``.
     """
@@ -152,7 +152,8 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
     whose bounding box has a diagonal of at most that is removed whatever its
     shape: the edge of a chair or a desk seen by a scanner is thin, but too
     short to be a piece of wall. Unless, with ``max_gap`` (cells), it lies in
-    a group of components less than that apart whose box is longer: the
+    a group of components at most that many free cells apart whose box is
+    longer: the
     dashes of a wall scanned with gaps narrower than any passage are one
     wall.
     """
