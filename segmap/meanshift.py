@@ -32,8 +32,12 @@ class MeanShift:
         Successor of each working cell (flat index; itself for a mode,
         negative where there is none). Chains of successors are the
         convergence paths; a fused mode's successor is the mode it fused into.
-    density : ndarray of float64, shape (Hc * Wc,)
-        Kernel clearance density of each safe cell.
+    mode_density : ndarray of float64, shape (n_basins,)
+        Kernel clearance density at each basin's mode (a region's densest
+        mode is its representative). The density of every safe cell is an
+        intermediate of the shifts, not kept: on a large map it would hold
+        eight bytes per working cell through every later stage
+        (:func:`clearance_density` computes it again).
     steps : ndarray of int32, shape (Hc * Wc,)
         Shifts from each cell to its basin's mode, -1 where it has none.
     basin_of_cell : ndarray of int32, shape (Hc * Wc,)
@@ -47,7 +51,7 @@ class MeanShift:
 
     bandwidth_cells: int
     next_cell: np.ndarray
-    density: np.ndarray
+    mode_density: np.ndarray
     steps: np.ndarray
     basin_of_cell: np.ndarray
     basin_mode: np.ndarray
@@ -79,6 +83,28 @@ def bandwidth_in_cells(bandwidth, resolution):
     return max(1, int(round(bandwidth / resolution)))
 
 
+def clearance_density(working, params):
+    """Kernel clearance density of each safe cell of ``working`` (0 elsewhere), flat: the
+    density the shifts of :func:`run_mean_shift` climb."""
+    bandwidth = bandwidth_in_cells(params.bandwidth, working.resolution)
+    clearance = np.ascontiguousarray(working.clearance, dtype=np.float64)
+    safe = np.ascontiguousarray(working.safe)
+    return _density(clearance, safe, clearance_prefix_sums(clearance, safe), bandwidth)[0]
+
+
+def _density(clearance, safe, prefix, bandwidth):
+    # The density, and where the shifts move: a cell whose disc is safe with D~ = 1 wherever
+    # the kernel weighs (its rim, at the bandwidth, weighs nothing) has the highest density
+    # there is: it is on a flat top, where the shifts vanish, and flatten_plateaus gives it
+    # its successor instead. Also the flat tops' depth and cells, and the moving cells.
+    depth = distance_to_false(safe & (clearance >= 1.0))
+    on_top = depth >= bandwidth
+    moving = np.flatnonzero(safe.ravel() & ~on_top.ravel())
+    density = kernel_density(safe, prefix, squared_prefix_sums(clearance, safe), bandwidth, moving)
+    density[on_top.ravel()] = flat_density(bandwidth)
+    return density, depth, on_top, moving
+
+
 def run_mean_shift(working, params):
     """Run the constrained mean-shift over the safe cells of ``working``."""
     bandwidth = bandwidth_in_cells(params.bandwidth, working.resolution)
@@ -89,15 +115,8 @@ def run_mean_shift(working, params):
         raise SegmapError(f"the working grid of {safe.shape[0]} x {safe.shape[1]} cells is too "
                           "large; set a coarser working_resolution")
     prefix = clearance_prefix_sums(clearance, safe)
-    # A cell whose disc is safe with D~ = 1 wherever the kernel weighs (its rim, at the
-    # bandwidth, weighs nothing) has the highest density there is: it is on a flat top, where
-    # the shifts vanish, and flatten_plateaus gives it its successor instead.
-    depth = distance_to_false(safe & (clearance >= 1.0))
-    on_top = depth >= bandwidth
+    density, depth, on_top, moving = _density(clearance, safe, prefix, bandwidth)
     flat_top_cells = int(np.count_nonzero(on_top))
-    moving = np.flatnonzero(safe.ravel() & ~on_top.ravel())
-    density = kernel_density(safe, prefix, squared_prefix_sums(clearance, safe), bandwidth, moving)
-    density[on_top.ravel()] = flat_density(bandwidth)
     next_cell = mean_shift_successors(clearance, density, safe, prefix, bandwidth, epsilon,
                                       params.weighting == "literal", moving)
     # Full-size scratch goes as soon as it is used: the peak memory is what large maps pay.
@@ -125,9 +144,10 @@ def run_mean_shift(working, params):
         "max_steps": int(steps.max()) if steps.size else 0,
         "bandwidth_cells": bandwidth,
     }
-    return MeanShift(bandwidth_cells=bandwidth, next_cell=next_cell, density=density,
-                     steps=steps, basin_of_cell=basin_of_cell,
-                     basin_mode=standing.astype(np.int64), stats=stats)
+    standing = standing.astype(np.int64)
+    return MeanShift(bandwidth_cells=bandwidth, next_cell=next_cell,
+                     mode_density=density[standing], steps=steps, basin_of_cell=basin_of_cell,
+                     basin_mode=standing, stats=stats)
 
 
 def rerun_within(mean_shift, working, params, cells, reuse=False):
@@ -187,16 +207,16 @@ def rerun_within(mean_shift, working, params, cells, reuse=False):
     local_to_new = np.append(new_id[kept.shape[0]:], np.int32(-1))
     basin_of_cell = old_to_new[mean_shift.basin_of_cell]
     basin_of_cell[cells_changed] = local_to_new[local.basin_of_cell[changed]]
-    next_cell, density, steps = mean_shift.next_cell, mean_shift.density, mean_shift.steps
+    next_cell, steps = mean_shift.next_cell, mean_shift.steps
     if not reuse:
-        next_cell, density, steps = next_cell.copy(), density.copy(), steps.copy()
+        next_cell, steps = next_cell.copy(), steps.copy()
     next_cell[cells_changed] = in_grid(local.next_cell[changed])
-    density[cells_changed] = local.density[changed]
     steps[cells_changed] = local.steps[changed]
+    mode_density = np.concatenate([mean_shift.mode_density[kept], local.mode_density])
     stats = {**mean_shift.stats, "basins": int(modes.shape[0]),
              "rerun_cells": int(np.count_nonzero(safe_inside))}
     return MeanShift(bandwidth_cells=mean_shift.bandwidth_cells, next_cell=next_cell,
-                     density=density, steps=steps, basin_of_cell=basin_of_cell,
+                     mode_density=mode_density[order], steps=steps, basin_of_cell=basin_of_cell,
                      basin_mode=modes[order], stats=stats)
 
 

@@ -282,7 +282,7 @@ def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m
     alive = ~partition.dropped[roots] & (np.bincount(roots, weights=free_cells,
                                                      minlength=n_basins)[roots] > 0)
     # The representative basin of a region is its densest mode (the lowest index among equals).
-    mode_density = mean_shift.density[mean_shift.basin_mode]
+    mode_density = mean_shift.mode_density
     basins = np.flatnonzero(alive)
     if basins.size == 0:
         return (np.zeros(basin_labels.shape, dtype=np.int32), [],

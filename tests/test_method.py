@@ -9,6 +9,7 @@ from segmap.api import segment
 from segmap.errors import SegmapError
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from segmap.kernels.meanshift import clearance_prefix_sums, kernel_density, squared_prefix_sums
+from segmap.meanshift import clearance_density
 from segmap.params import Params, resolve_params
 
 from invariants import assert_paths_converge_along_clear_segments
@@ -26,7 +27,8 @@ def office_result():
 
 def test_centres_are_local_maxima_of_the_density(office_result):
     ms, working = office_result.mean_shift, office_result.working
-    density = ms.density.reshape(working.shape)
+    density = clearance_density(working, FREE_ONLY).reshape(working.shape)
+    assert np.array_equal(ms.mode_density, density.ravel()[ms.basin_mode])
     height, width = working.shape
     for mode in ms.basin_mode:
         r, c = divmod(int(mode), width)
