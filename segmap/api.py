@@ -243,10 +243,15 @@ def segment(grid, params=None):
         # The sources give the basin labels again in one lookup; without them the stems' scratch
         # comes on top of both images, the peak memory of a large open map.
         del basin_labels
+        # On a working grid of the map's own cells its obstacles are the map's, whose distance
+        # is at hand: a second one would add eight bytes per cell to the peak memory.
+        working_distance = distance if working.factor == 1 else distance_to_false(
+            np.ascontiguousarray(~working.obstacle))
         stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
-                             distance_to_false(np.ascontiguousarray(~working.obstacle)),
+                             working_distance,
                              ratio=params.stem_ratio,
                              min_cells=params.min_region_area / working.resolution ** 2)
+        del working_distance
         if stems.any():
             covered = mean_shift.basin_of_cell >= 0
             mean_shift = rerun_within(mean_shift, working, params, stems, reuse=True)
