@@ -244,7 +244,9 @@ def clearance(obstacle_fraction, sigma_cells):
         Standard deviation of G in cells.
     """
     smoothed = gaussian_smooth(obstacle_fraction, sigma_cells, GAUSSIAN_TRUNCATE, 1.0)
-    return np.clip(1.0 - smoothed, 0.0, 1.0)
+    # In place, rather than two more temporaries of the working grid's size.
+    np.subtract(1.0, smoothed, out=smoothed)
+    return np.clip(smoothed, 0.0, 1.0, out=smoothed)
 
 
 def known_part(grid, params):
