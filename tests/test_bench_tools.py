@@ -1,6 +1,7 @@
-"""The measuring instruments of tools/bench_scaling.py and tools/bench_throughput.py: a map
-measured in a process of its own, one stopped at the time limit, the verdicts on the targets,
-the plot, and reading a `segmap segment` run's own report. No speed is asserted here."""
+"""The measuring instruments of tools/bench_scaling.py, tools/bench_throughput.py and
+tools/bench_kernels.py: a map measured in a process of its own, one stopped at the time limit,
+the verdicts on the targets, the plot, reading a `segmap segment` run's own report, and the
+calls a segmentation makes of the kernels that stand in for SciPy. No speed is asserted here."""
 
 import importlib.util
 import json
@@ -20,6 +21,7 @@ def _tool(name):
 
 scaling = _tool("bench_scaling")
 throughput = _tool("bench_throughput")
+kernels = _tool("bench_kernels")
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +127,18 @@ def test_maoris_input_has_free_space_black(tmp_path):
     (tmp_path / "in").mkdir()
     [written] = throughput.maoris_inputs([tmp_path / "map.png"], tmp_path / "in")
     assert np.asarray(Image.open(written)).tolist() == [[255, 255, 255, 0, 0, 0]]
+
+
+def test_every_call_of_a_scipy_stand_in_is_recorded_and_answers_as_scipy(small_map):
+    from segmap.io import load_map
+    from segmap.params import Params
+
+    calls = kernels.recorded_calls(load_map(small_map), Params())
+    assert {name for name, _ in calls} == set(kernels.OURS)  # each of the four is used
+    twins = kernels.scipy_twins()
+    for name, args in calls:
+        assert kernels.same_answer(name, kernels.OURS[name](*args), twins[name](*args)), name
+    # The wrappers are gone afterwards.
+    from segmap import api, clearance
+    assert api.distance_to_false is kernels.OURS["distance_to_false"]
+    assert clearance.gaussian_smooth is kernels.OURS["gaussian_smooth"]
