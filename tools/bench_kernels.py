@@ -205,15 +205,18 @@ def main():
     for name in names:
         median = statistics.median(saved[name])
         total += median
-        print(f"  {name}: SciPy would cost {1000 * median:.1f} ms more per map (median; "
-              f"{100 * median / per_map:.0f} % of a map's run)")
+        print(f"  {name}: with SciPy {1000 * median:+.1f} ms per map (median; "
+              f"{100 * median / per_map:+.0f} % of a map's run)")
     print(f"  the import of scipy.ndimage and scipy.spatial: {1000 * imports:.0f} ms once per "
           f"process ({1000 * imports / len(paths):.0f} ms per map over {len(paths)} maps, "
           f"{100 * imports / one_map:.0f} % of a one-map command)")
+    # Any one of the four taken from SciPy brings the import: they stand or fall together.
     share = total + imports / len(paths)
     verdict = "keep the kernels" if share >= fifth else "back to SciPy"
-    print(f"  together {1000 * share:.0f} ms per map in the {len(paths)}-map process "
-          f"({100 * share / per_map:.0f} % of its run) -> {verdict}")
+    print(f"  any of them from SciPy brings the import, so they go together: "
+          f"{1000 * share:+.0f} ms per map in the {len(paths)}-map process "
+          f"({100 * share / per_map:.0f} % of its run), {1000 * (total + imports):+.0f} ms of a "
+          f"one-map command ({100 * (total + imports) / one_map:.0f} %) -> {verdict}")
 
 
 if __name__ == "__main__":
