@@ -920,7 +920,7 @@ def routing_npz_bytes(segmentation):
 
     Written as a zip with fixed timestamps, so the same segmentation always
     gives the same bytes; ``numpy.load`` reads it. Integers are stored in the
-    smallest type that holds them (basins and steps in 16 bits on most maps)
+    smallest type that holds them (basins and steps in 8 bits on most maps)
     and deflated at the fastest level, since writing the file is part of
     every run.
     """
@@ -967,11 +967,12 @@ def _next_cell(next_step, no_next):
 
 
 def _compact(values):
-    # The smallest of int16 and int32 (or int64) that holds every value.
+    # The smallest of int8, int16 and int32 (or int64) that holds every value:
+    # deflate's time follows the bytes, and most maps have under 128 basins.
     values = np.ascontiguousarray(values)
     low = int(values.min()) if values.size else 0
     high = int(values.max()) if values.size else 0
-    for kind in (np.int16, np.int32):
+    for kind in (np.int8, np.int16, np.int32):
         info = np.iinfo(kind)
         if info.min <= low and high <= info.max:
             return values.astype(kind, copy=False)
