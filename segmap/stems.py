@@ -9,7 +9,10 @@ opening of its region takes away: with a disc whose radius is a share
 (``stem_ratio``) of the region's widest point, the opening keeps the wide body
 and drops the parts narrower than that disc. A dropped part counts as a stem
 when it is large (the smallest region area) and elongated (:data:`CORRIDOR`), so
-a doorway's stub, a niche or the corner of a room stays where it is.
+a doorway's stub, a niche or the corner of a room stays where it is, and
+when it opens onto the body in at most two places (:data:`CORRIDOR_MOUTHS`),
+so the network of narrow space between the obstacles of an open field, whose
+region's widest point grows with the field, is no stem.
 The mean-shift then runs again within each stem, which gives it a maximum,
 a basin, and a doorway-like border with the body that fusion keeps.
 Measured by ``make eval`` on the shared benchmark half (plain maps): MAORIS
@@ -22,13 +25,18 @@ import numpy as np
 
 from .geometry import elongation
 from .kernels.labels import (compare_within_labels, count_labels, label_maxima, label_pieces,
-                             lookup)
+                             lookup, mouth_cells, pieces_per_label)
 
 
 #: A stem is a corridor: its area is at least this many times the square of its widest point's
 #: diameter (a corridor piece 6 m long and 1.5 m wide is 4; a door's stub, a niche or a room's
 #: corner is about 1).
 CORRIDOR = 3.0
+
+#: A corridor has two ends, so a stem opens onto its region's body in at most two places (a dead
+#: end in one, a corridor between two halls in two). The narrow space between the rocks of an
+#: open field is as large and as narrow, but a network that opens onto the body all around.
+CORRIDOR_MOUTHS = 2
 
 
 def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=None):
@@ -41,6 +49,9 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=No
     (:func:`segmap.kernels.labels.compare_within_labels`), so the cost is
     linear in the grid however many regions there are and however far their
     bounding boxes overlap (a ring track's regions each span the whole map).
+    A dropped part is a stem when it is large, elongated and opens onto its
+    region's body in at most :data:`CORRIDOR_MOUTHS` places (8-connected
+    pieces of its cells beside the body).
 
     Parameters
     ----------
@@ -89,4 +100,8 @@ def narrow_stems(region_cells, clearance, *, ratio, min_cells, min_elongation=No
     keep = (part_sizes >= min_cells) & (elongation(part_sizes, np.maximum(part_widest, 0.0))
                                          >= min_elongation)
     keep[0] = False
+    if keep.any():
+        del thin
+        mouths, n_mouths = label_pieces(mouth_cells(parts, keep, labels, body))
+        keep &= pieces_per_label(mouths, n_mouths, parts, count) <= CORRIDOR_MOUTHS
     return lookup(keep, parts, False)

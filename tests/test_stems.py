@@ -138,6 +138,33 @@ def test_narrow_stems_needs_a_wide_body_a_large_part_and_an_elongated_one():
                             min_elongation=10.0).any()  # or not elongated enough
 
 
+def body_with_passage(connectors):
+    """A 50 x 50 body, and a 10 x 110 passage below it joined to it by 10-wide ``connectors``
+    (their first columns), all one region."""
+    regions = np.full((75, 120), -1, dtype=np.int64)
+    regions[5:55, 5:55] = 0
+    regions[60:70, 5:115] = 0
+    for col in connectors:
+        regions[55:60, col:col + 10] = 0
+    return regions, distance_to_false(regions >= 0)
+
+
+def test_a_stem_opens_onto_its_body_in_at_most_two_places(monkeypatch):
+    import segmap.stems
+
+    def stems(connectors):
+        regions, clearance = body_with_passage(connectors)
+        return narrow_stems(regions, clearance, ratio=0.35, min_cells=100, min_elongation=3.0)
+
+    assert segmap.stems.CORRIDOR_MOUTHS == 2
+    assert stems([20])[65, 100]            # a dead end: one mouth
+    assert stems([8, 42])[65, 100]         # a passage the body opens onto at both ends
+    # the same passage opening onto the body in three places is a network, not a corridor
+    assert not stems([8, 25, 42]).any()
+    monkeypatch.setattr(segmap.stems, "CORRIDOR_MOUTHS", 3)
+    assert stems([8, 25, 42])[65, 100]
+
+
 def test_freiburg101_dead_end_corridors_become_regions():
     grid = load_map(shared_path("datasets", "ipa_benchmark", "maps", "Freiburg101_scan.png"),
                     resolution=0.05, free_above=250)

@@ -962,6 +962,47 @@ def pieces_touching(pieces, n_pieces, labels, marked):
 
 
 @njit(cache=True, nogil=True)
+def mouth_cells(pieces, asked, labels, body):
+    """The piece (of :func:`label_pieces`) of every cell of an ``asked`` piece that has an
+    8-neighbour in ``body`` with its own label, -1 elsewhere: where each piece opens onto its
+    label's body.
+    """
+    height, width = labels.shape
+    out = np.full((height, width), -1, dtype=np.int32)
+    for r in range(height):
+        for c in range(width):
+            piece = pieces[r, c]
+            if piece == 0 or not asked[piece]:
+                continue
+            own = labels[r, c]
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr = r + dr
+                    cc = c + dc
+                    if (0 <= rr < height and 0 <= cc < width and body[rr, cc]
+                            and labels[rr, cc] == own):
+                        out[r, c] = piece
+    return out
+
+
+@njit(cache=True, nogil=True)
+def pieces_per_label(pieces, n_pieces, labels, n_labels):
+    """How many pieces (1..n_pieces, of :func:`label_pieces` of ``labels``) each label
+    1..n_labels has; index 0 is unused.
+    """
+    label_of = np.zeros(n_pieces + 1, dtype=np.int64)
+    height, width = labels.shape
+    for r in range(height):
+        for c in range(width):
+            if pieces[r, c] > 0:
+                label_of[pieces[r, c]] = labels[r, c]
+    counts = np.zeros(n_labels + 1, dtype=np.int64)
+    for k in range(1, n_pieces + 1):
+        counts[label_of[k]] += 1
+    return counts
+
+
+@njit(cache=True, nogil=True)
 def row_extents(labels):
     """The first and last column of every label (>= 0) on every row it occupies.
 
