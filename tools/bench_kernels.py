@@ -20,7 +20,6 @@ a typical map's run, as ``make bench`` measures it; this is that measure:
 Every figure is best-of-N in this run; compare the ratios, not seconds across runs.
 """
 
-import argparse
 import statistics
 import subprocess
 import sys
@@ -30,20 +29,16 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark" / "maps"
-CONFIG = ROOT / "configs" / "default.yaml"
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
 from segmap import writers  # noqa: E402
-from segmap.allocator import keep_freed_memory  # noqa: E402
 from segmap.api import segment  # noqa: E402
 from segmap.geometry import convex_hull  # noqa: E402
 from segmap.io import load_map  # noqa: E402
 from segmap.kernels.labels import components, distance_to_false, gaussian_smooth  # noqa: E402
-from segmap.params import resolve_params  # noqa: E402
+from bench_outputs import LOAD, benchmark_run, best_of, cli_seconds_per_map  # noqa: E402
 
-LOAD = {"resolution": 0.05, "free_above": 250}
 OURS = {"distance_to_false": distance_to_false, "components": components,
         "gaussian_smooth": gaussian_smooth, "convex_hull": convex_hull}
 
@@ -107,15 +102,6 @@ def recorded_calls(grid, params):
     return calls
 
 
-def best_of(repeats, func):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = func()
-        best = min(best, time.perf_counter() - start)
-    return best, result
-
-
 def import_seconds(repeats=5):
     """Seconds ``import scipy.ndimage, scipy.spatial`` adds to a process with segmap's imports."""
     code = ("import time, numpy, numba, PIL.Image, networkx, segmap.api, segmap.writers; "
@@ -155,16 +141,10 @@ def recorded_example(name):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
-    keep_freed_memory()  # as in a segmap process
-    paths = sorted(BENCHMARK.glob("*.png")) if BENCHMARK.is_dir() else []
-    if not paths:
-        print("bench_kernels: no benchmark maps (../shared absent); nothing measured")
+    setup = benchmark_run("bench_kernels", __doc__.splitlines()[0])
+    if setup is None:
         return
-    params = resolve_params(CONFIG if CONFIG.exists() else None)
-    writers.render_outputs(segment(load_map(paths[0], **LOAD), params), include_timings=False)
+    args, paths, params = setup
     twins = scipy_twins()
     for name, func in twins.items():  # SciPy's first calls pay for its own set-up
         func(*recorded_example(name))
@@ -191,8 +171,6 @@ def main():
             saved[name].append(theirs - mine)
             row.append(f"{count:>3} calls {1000 * mine:6.1f} / {1000 * theirs:6.1f}")
         print(f"{path.stem:<18} " + " ".join(f"{cell:>26}" for cell in row))
-
-    from bench_outputs import cli_seconds_per_map
 
     per_map = cli_seconds_per_map(paths, repeats=2)
     one_map = one_map_command_seconds(paths[0])

@@ -213,19 +213,35 @@ def cli_seconds_per_map(paths, repeats=3):
     return best / len(paths)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def benchmark_run(tool, description):
+    """A timing tool's set-up over the shared benchmark maps, as a segmap process has it.
+
+    Parses ``--repeats``, keeps freed memory as the ``segmap`` command does
+    and runs one map and its outputs, so every kernel is compiled or loaded
+    before timing.
+
+    Returns
+    -------
+    (args, paths, params), or None (having said so) when ../shared is absent.
+    """
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    keep_freed_memory()  # as in a segmap process
+    keep_freed_memory()
     paths = sorted(BENCHMARK.glob("*.png")) if BENCHMARK.is_dir() else []
     if not paths:
-        print("bench_outputs: no benchmark maps (../shared absent); nothing measured")
-        return
+        print(f"{tool}: no benchmark maps (../shared absent); nothing measured")
+        return None
     params = resolve_params(CONFIG if CONFIG.exists() else None)
-    # Compile or load every kernel before timing.
-    warm = segment(load_map(paths[0], **LOAD), params)
-    writers.render_outputs(warm, include_timings=False)
+    writers.render_outputs(segment(load_map(paths[0], **LOAD), params), include_timings=False)
+    return args, paths, params
+
+
+def main():
+    setup = benchmark_run("bench_outputs", __doc__.splitlines()[0])
+    if setup is None:
+        return
+    args, paths, params = setup
 
     print("Outputs against segment(), warm, best of", args.repeats)
     parts = ("images", "planner", "graph", "geojson", "paths.json", "routing.npz")

@@ -948,17 +948,25 @@ def pieces_touching(pieces, n_pieces, labels, marked):
         r = np.int64(row)
         for c in range(width):
             piece = pieces[r, c]
-            if piece == 0 or touching[piece]:
-                continue
-            own = labels[r, c]
-            for dr in range(-1, 2):
-                for dc in range(-1, 2):
-                    rr = r + dr
-                    cc = c + dc
-                    if (0 <= rr < height and 0 <= cc < width and not marked[rr, cc]
-                            and labels[rr, cc] == own):
-                        touching[piece] = True  # the same value from any thread
+            if piece != 0 and not touching[piece] and _beside_own_label(labels, marked, False,
+                                                                        r, c):
+                touching[piece] = True  # the same value from any thread
     return touching
+
+
+@njit(cache=True, nogil=True)
+def _beside_own_label(labels, mask, wanted, r, c):
+    # Whether an 8-neighbour of (r, c) with its label has ``mask`` equal to ``wanted``.
+    height, width = labels.shape
+    own = labels[r, c]
+    for dr in range(-1, 2):
+        for dc in range(-1, 2):
+            rr = r + dr
+            cc = c + dc
+            if (0 <= rr < height and 0 <= cc < width and mask[rr, cc] == wanted
+                    and labels[rr, cc] == own):
+                return True
+    return False
 
 
 @njit(cache=True, nogil=True)
@@ -972,16 +980,8 @@ def mouth_cells(pieces, asked, labels, body):
     for r in range(height):
         for c in range(width):
             piece = pieces[r, c]
-            if piece == 0 or not asked[piece]:
-                continue
-            own = labels[r, c]
-            for dr in range(-1, 2):
-                for dc in range(-1, 2):
-                    rr = r + dr
-                    cc = c + dc
-                    if (0 <= rr < height and 0 <= cc < width and body[rr, cc]
-                            and labels[rr, cc] == own):
-                        out[r, c] = piece
+            if piece != 0 and asked[piece] and _beside_own_label(labels, body, True, r, c):
+                out[r, c] = piece
     return out
 
 
