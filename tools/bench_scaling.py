@@ -37,6 +37,7 @@ against map size per family; ``--maps-dir DIR`` keeps the synthetic maps
 """
 
 import argparse
+import ctypes
 import json
 import math
 import os
@@ -98,6 +99,14 @@ def _reset_peak():
         return False
 
 
+def _give_back_freed_memory():
+    """Return the C heap's free memory to the system (glibc's ``malloc_trim``), where there is one."""
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _peak_rss(resettable):
     if resettable:
         peak = _proc_status("VmHWM")["VmHWM"]
@@ -138,6 +147,9 @@ def worker(map_path, repeats, system_allocator=False):
     _emit(event="warm", seconds=time.perf_counter() - start)
 
     gc.collect()
+    # The allocator keeps what the warm-up freed (compiling a kernel frees a lot), and the map's
+    # arrays would reuse it without raising the RSS: a small map's peak then read as nothing.
+    _give_back_freed_memory()
     baseline = _proc_status("VmRSS")["VmRSS"]
     resettable = _reset_peak()
     try:
