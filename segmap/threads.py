@@ -10,14 +10,21 @@ thread otherwise, and gives each thread its share of the cores with
 :func:`kernel_threads`.
 """
 
+import functools
 from contextlib import contextmanager
 
 import numba
 import numpy as np
 
 
+@functools.cache
 def kernels_run_side_by_side():
-    """True when parallel kernels may be launched from two Python threads at once."""
+    """True when parallel kernels may be launched from two Python threads at once.
+
+    Asked once per process: the layer cannot change after the first parallel
+    kernel, and asking launches one, whose idle OpenMP workers then spin for
+    some milliseconds, taking the core a thread about to start needs.
+    """
     from .kernels.labels import distance_to_false
 
     distance_to_false(np.ones((1, 1), dtype=bool))  # makes numba choose its layer

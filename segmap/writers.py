@@ -352,8 +352,8 @@ def _is_plain(value):
 def render_outputs(segmentation, include_timings=True):
     """Every output file of a segmentation, as ``{file name: bytes}``, in writing order.
 
-    The files that need no planner (the images, routing.npz and
-    regions.geojson) are made by a second thread, taken in that order, while
+    The files that need no planner (labels.png, the two colour images,
+    routing.npz and regions.geojson) are made by a second thread, taken in that order, while
     this one builds the planner, the graph and paths.json; this thread then
     takes what is left from the other end. Pillow, zlib and the kernels let
     go of the interpreter while they work, so on a machine with a free core
@@ -364,7 +364,7 @@ def render_outputs(segmentation, include_timings=True):
     same where numba's threading layer cannot run kernels from two threads
     at once (:mod:`segmap.threads`) and one thread makes them all.
     """
-    side_files = collections.deque([_images, _routing, _geojson])
+    side_files = collections.deque([_label_image, _colour_images, _routing, _geojson])
     made, failed = {}, []
     # Two threads that both launch kernels on every core slow each other
     # down: on two cores the pair then took as long as one thread doing both.
@@ -425,8 +425,14 @@ def _geojson(segmentation):
     return {"regions.geojson": geojson_bytes(segmentation)}
 
 
-def _images(segmentation):
-    # labels.png, regions.png and overlay.png, in the original image's frame.
+def _label_image(segmentation):
+    # labels.png, in the original image's frame: the longest image to encode
+    # (16 bits a pixel, filtered row by row), so a job of its own.
+    return {"labels.png": labels_png(segmentation.labels_in_image_frame())}
+
+
+def _colour_images(segmentation):
+    # regions.png and overlay.png, in the original image's frame.
     grid = segmentation.grid
     labels = segmentation.labels_in_image_frame()
     cells = grid.uncrop(grid.cells, fill=UNKNOWN)
@@ -435,8 +441,7 @@ def _images(segmentation):
     colour = region_colour_ids(labels)
     shown = labels if colour is None else np.take(colour, labels)
     n = _n_labels(shown)
-    return {"labels.png": labels_png(labels),
-            "regions.png": table_png_bytes(table_index(shown, cells), regions_table(n)),
+    return {"regions.png": table_png_bytes(table_index(shown, cells), regions_table(n)),
             "overlay.png": table_png_bytes(overlay_index(shown, cells, centres), overlay_table(n))}
 
 

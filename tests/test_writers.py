@@ -157,7 +157,7 @@ def test_the_two_writing_threads_share_the_cores_and_give_one_threads_bytes(monk
     segmentation = segment(load_map(REPO / "maps" / "office_cluttered.yaml"))
     seen = {}
     planner_build = writers.Planner.from_segmentation
-    draw_images = writers._images
+    draw_labels = writers._label_image
 
     def watched(name, func):
         def call(*args, **kwargs):
@@ -167,7 +167,7 @@ def test_the_two_writing_threads_share_the_cores_and_give_one_threads_bytes(monk
         return call
 
     monkeypatch.setattr(writers.Planner, "from_segmentation", watched("planner", planner_build))
-    monkeypatch.setattr(writers, "_images", watched("images", draw_images))
+    monkeypatch.setattr(writers, "_label_image", watched("images", draw_labels))
     numba.set_num_threads(2)
     both = writers.render_outputs(segmentation, include_timings=False)
     # Each thread its own core; the caller's count is back afterwards.
@@ -217,7 +217,7 @@ def test_regions_and_overlay_of_many_regions_are_palette_images():
         def labels_in_image_frame():
             return labels
 
-    images = writers._images(Fake)
+    images = {**writers._label_image(Fake), **writers._colour_images(Fake)}
     for name in ("regions.png", "overlay.png"):
         with Image.open(io.BytesIO(images[name])) as image:
             assert image.mode == "P", name
