@@ -92,10 +92,10 @@ def region_graph_parts(segmentation, planner=None):
     planner = planner or Planner.from_segmentation(segmentation)
     grid = segmentation.grid
     nodes = [(region.id, node_attributes(region)) for region in segmentation.regions]
-    edges = []
-    for crossing in planner.region_crossings():
-        path = planner.region_edge_path(crossing["a"], crossing["b"])
-        edges.append((crossing["a"], crossing["b"], edge_attributes(crossing, path, grid)))
+    crossings = planner.region_crossings()
+    paths = [planner.region_edge_path(crossing["a"], crossing["b"]) for crossing in crossings]
+    edges = [(crossing["a"], crossing["b"], attributes) for crossing, attributes
+             in zip(crossings, edge_attributes(crossings, paths, grid))]
     return {"frame_id": "map", "resolution": float(grid.resolution)}, nodes, edges
 
 
@@ -108,16 +108,25 @@ def node_attributes(region):
             "n_cells": int(region.n_cells)}
 
 
-def edge_attributes(crossing, path, grid):
-    """The region graph's edge attributes from a crossing and its edge path."""
-    row_a, col_a = np.divmod(crossing["cell_a"], grid.shape[1])
-    row_b, col_b = np.divmod(crossing["cell_b"], grid.shape[1])
+def edge_attributes(crossings, paths, grid):
+    """The region graph's edge attributes of each crossing and its edge path, in order.
+
+    Taken together, so the passages go to world coordinates in one step.
+    """
+    if not crossings:
+        return []
+    width = grid.shape[1]
+    row_a, col_a = np.divmod(np.array([c["cell_a"] for c in crossings], dtype=np.int64), width)
+    row_b, col_b = np.divmod(np.array([c["cell_b"] for c in crossings], dtype=np.int64), width)
     x, y = grid.cell_to_world((row_a + row_b) / 2.0, (col_a + col_b) / 2.0)
-    width = max(2.0 * crossing["clearance"] - grid.resolution, grid.resolution)
-    return {"border_cells": int(crossing["border_cells"]),
-            "passage_x": round(float(x), DECIMALS), "passage_y": round(float(y), DECIMALS),
-            "passage_width_m": round(float(width), DECIMALS),
-            "length_m": round(float(path.length_m), DECIMALS)}
+    clearance = np.array([c["clearance"] for c in crossings], dtype=np.float64)
+    passage = np.maximum(2.0 * clearance - grid.resolution, grid.resolution)
+    return [{"border_cells": int(crossing["border_cells"]),
+             "passage_x": round(px, DECIMALS), "passage_y": round(py, DECIMALS),
+             "passage_width_m": round(w, DECIMALS),
+             "length_m": round(float(path.length_m), DECIMALS)}
+            for crossing, path, px, py, w in zip(crossings, paths, x.tolist(), y.tolist(),
+                                                 passage.tolist())]
 
 
 def graphml_bytes(graph):

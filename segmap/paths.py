@@ -55,8 +55,8 @@ from .grid import FREE, OCCUPIED
 from .io import image_origin
 from .jsontext import dumps_with_raw, json_bytes, placeholder, point_list_texts
 from .kernels.labels import components
-from .kernels.paths import (ascent_of, block_centres, chain_measures, descent_field,
-                            drop_collinear, point_clearances, point_components,
+from .kernels.paths import (ascent_of, block_centres, chain_measures, checked_polyline,
+                            descent_field, drop_collinear, point_clearances,
                             polyline_clearances, pull_keeping_clearance, shared_tail,
                             widest_cell_path)
 
@@ -254,6 +254,7 @@ class Planner:
         self._crossings = None
         self._edge_paths = {}
         self._ascents = {}
+        self._crossing_cells = {}
         self._visits = {}
         self._trees = {}
         self._inside = None
@@ -392,8 +393,12 @@ class Planner:
         return ascent
 
     def _mode_ascent(self, basin):
-        chain = np.array([self.basin_mode[basin]], dtype=np.int64)
-        return _Ascent(np.zeros(0), np.zeros(0), chain, -1 - int(basin))
+        key = -1 - int(basin)
+        ascent = self._ascents.get(key)
+        if ascent is None:
+            chain = np.array([self.basin_mode[basin]], dtype=np.int64)
+            ascent = self._ascents[key] = _Ascent(np.zeros(0), np.zeros(0), chain, key)
+        return ascent
 
     def _visit(self, entry, leave, through_modes):
         # Up ``entry`` to where it meets ``leave``, then down ``leave``. The
@@ -435,23 +440,26 @@ class Planner:
 
     def _crossing_cell(self, basin, other):
         # (cell in ``basin``, cell in ``other``) of the best border crossing.
-        k = self.basin_graph[basin][other]["index"]
-        a, ca, cb = self.basin_borders["a"][k], self.basin_borders["cell_a"][k], \
-            self.basin_borders["cell_b"][k]
-        return (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
+        cells = self._crossing_cells.get((basin, other))
+        if cells is None:
+            k = self.basin_graph[basin][other]["index"]
+            a, ca, cb = self.basin_borders["a"][k], self.basin_borders["cell_a"][k], \
+                self.basin_borders["cell_b"][k]
+            cells = (int(ca), int(cb)) if a == basin else (int(cb), int(ca))
+            self._crossing_cells[basin, other] = cells
+        return cells
 
     def _finish(self, rows, cols, basins, component, taut=False, regions=None):
         # Only the points in the path's component of free space are kept:
         # NaN poses (no free cell in the block) and poses in a pocket of free
         # space that clutter encloses cannot be reached from the rest.
-        rows = np.ascontiguousarray(rows, dtype=np.float64)
-        cols = np.ascontiguousarray(cols, dtype=np.float64)
-        keep = point_components(self.component, rows, cols) == component
-        rows, cols = self.clean(rows[keep], cols[keep])
+        rows, cols, clearance = self._cleaned(rows, cols, component)
         if taut and rows.shape[0] > 2:
             keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
             rows, cols = rows[keep], cols[keep]
-        clearance = polyline_clearances(self.passable, self.distance_m, rows, cols)
+            clearance = None
+        if clearance is None:
+            clearance = polyline_clearances(self.passable, self.distance_m, rows, cols)
         if rows.shape[0] == 1:
             clearance = point_clearances(self.passable, self.distance_m, rows, cols)
         length = float(np.hypot(np.diff(rows), np.diff(cols)).sum()) * self.grid.resolution
@@ -486,19 +494,17 @@ class Planner:
             A polyline with the same ends whose every segment is free at full
             resolution.
         """
-        rows = np.ascontiguousarray(rows, dtype=np.float64)
-        cols = np.ascontiguousarray(cols, dtype=np.float64)
-        keep = drop_collinear(rows, cols)
-        rows, cols = rows[keep], cols[keep]
-        if rows.shape[0] < 2:
-            return rows, cols
-        clearance = polyline_clearances(self.passable, self.distance_m, rows, cols)
-        at_points = point_clearances(self.passable, self.distance_m, rows, cols)
-        ends = np.minimum(at_points[:-1], at_points[1:])
-        grazing = clearance < GRAZING_RATIO * ends - 1e-12
-        to_fix = np.flatnonzero((clearance < 0) | grazing)
+        return self._cleaned(rows, cols)[:2]
+
+    def _cleaned(self, rows, cols, component=-1):
+        # clean() of the points in ``component`` (all points when < 0), and
+        # the clearance of each segment when no segment was repaired (else None).
+        rows, cols, clearance, to_fix = checked_polyline(
+            self.component, component, self.passable, self.distance_m,
+            np.ascontiguousarray(rows, dtype=np.float64),
+            np.ascontiguousarray(cols, dtype=np.float64), GRAZING_RATIO)
         if to_fix.size == 0:
-            return rows, cols
+            return rows, cols, clearance if rows.shape[0] >= 2 else None
         out_r, out_c = [rows[:to_fix[0] + 1]], [cols[:to_fix[0] + 1]]
         for n, k in enumerate(to_fix.tolist()):
             detour_r, detour_c = self._free_detour(rows[k], cols[k], rows[k + 1], cols[k + 1])
@@ -515,7 +521,7 @@ class Planner:
             out_c.append(cols[k + 2:stop])
         rows, cols = np.concatenate(out_r), np.concatenate(out_c)
         keep = drop_collinear(rows, cols)
-        return rows[keep], cols[keep]
+        return rows[keep], cols[keep], None
 
     def _free_detour(self, r0, c0, r1, c1):
         # The widest free path between two free points, via the centres of

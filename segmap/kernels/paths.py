@@ -280,6 +280,60 @@ def drop_collinear(rows, cols):
     return keep[:m]
 
 
+@njit(cache=True, nogil=True)
+def checked_polyline(component, wanted, passable, distance, rows, cols, grazing_ratio):
+    """A polyline's points in one component, without repeated or collinear points,
+    and the segments of it that need a repair.
+
+    One call for what every path does before its repairs (on a map with a
+    few dozen region edges, the many small steps cost more than the work):
+    the points whose :func:`point_components` is not ``wanted`` are dropped
+    (none when ``wanted`` < 0), then :func:`drop_collinear`; each segment's
+    :func:`segment_clearance` is measured, and a segment needs a repair when
+    it is not free or its clearance is below ``grazing_ratio`` times the
+    lower of its ends' (:func:`point_clearances`).
+
+    Returns
+    -------
+    rows, cols : ndarray of float64
+    clearance : ndarray of float64
+        Of each segment (n - 1 values; none for fewer than two points).
+    to_fix : ndarray of int64
+        The segments to repair, in order.
+    """
+    n = rows.shape[0]
+    inside = np.empty(n, dtype=np.int64)
+    m = 0
+    if wanted < 0:
+        for k in range(n):
+            inside[k] = k
+        m = n
+    else:
+        found = point_components(component, rows, cols)
+        for k in range(n):
+            if found[k] == wanted:
+                inside[m] = k
+                m += 1
+    keep = drop_collinear(rows[inside[:m]], cols[inside[:m]])
+    picked = inside[:m][keep]
+    out_r = rows[picked]
+    out_c = cols[picked]
+    count = out_r.shape[0]
+    if count < 2:
+        return out_r, out_c, np.empty(0), np.empty(0, dtype=np.int64)
+    clearance = polyline_clearances(passable, distance, out_r, out_c)
+    to_fix = np.empty(count - 1, dtype=np.int64)
+    fixes = 0
+    before = _point_clearance(passable, distance, out_r[0], out_c[0])
+    for k in range(count - 1):
+        after = _point_clearance(passable, distance, out_r[k + 1], out_c[k + 1])
+        if clearance[k] < 0.0 or clearance[k] < grazing_ratio * min(before, after) - 1e-12:
+            to_fix[fixes] = k
+            fixes += 1
+        before = after
+    return out_r, out_c, clearance, to_fix[:fixes]
+
+
 # -- convergence chains -------------------------------------------------------
 @njit(cache=True, nogil=True)
 def chain_of(next_cell, steps, start):
