@@ -256,9 +256,13 @@ def overlay_table(n_regions, alpha=0.45):
     return np.concatenate([table, np.array([_MARKER_FILL, _MARKER_RING], dtype=np.uint8)])
 
 
-def overlay_index(labels, cells, centres, marker_radius=None):
-    """Row of :func:`overlay_table` of each pixel, the centres marked (fractional (row, col) pairs)."""
-    index = table_index(labels, cells)
+def overlay_index(labels, cells, centres, marker_radius=None, index=None):
+    """Row of :func:`overlay_table` of each pixel, the centres marked (fractional (row, col) pairs).
+
+    ``index``, when given, is :func:`table_index` of ``labels`` and ``cells``
+    (the rows of regions.png), and the markers are drawn into it.
+    """
+    index = table_index(labels, cells) if index is None else index
     fill = 3 * (_n_labels(labels) + 1)
     height, width = labels.shape
     radius = marker_radius or max(2, int(round(min(height, width) / 150)))
@@ -441,8 +445,11 @@ def _colour_images(segmentation):
     colour = region_colour_ids(labels)
     shown = labels if colour is None else np.take(colour, labels)
     n = _n_labels(shown)
-    return {"regions.png": table_png_bytes(table_index(shown, cells), regions_table(n)),
-            "overlay.png": table_png_bytes(overlay_index(shown, cells, centres), overlay_table(n))}
+    index = table_index(shown, cells)
+    regions = table_png_bytes(index, regions_table(n))
+    # The overlay's rows are the same but at the centre markers, drawn over regions.png's.
+    overlay = table_png_bytes(overlay_index(shown, cells, centres, index=index), overlay_table(n))
+    return {"regions.png": regions, "overlay.png": overlay}
 
 
 def write_segmentation(segmentation, folder, include_timings=True):
