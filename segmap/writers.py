@@ -356,10 +356,10 @@ def _is_plain(value):
 def render_outputs(segmentation, include_timings=True):
     """Every output file of a segmentation, as ``{file name: bytes}``, in writing order.
 
-    The files that need no planner (labels.png, the two colour images,
-    routing.npz and regions.geojson) are made by a second thread, taken in that order, while
-    this one builds the planner, the graph and paths.json; this thread then
-    takes what is left from the other end. Pillow, zlib and the kernels let
+    The files that need no planner (routing.npz, labels.png, the two colour
+    images and regions.geojson) are made by a second thread, taken in that
+    order (:data:`_SIDE_JOBS`), while this one builds the planner, the graph
+    and paths.json; this thread then takes what is left from the other end. Pillow, zlib and the kernels let
     go of the interpreter while they work, so on a machine with a free core
     most of the shorter side is hidden, whichever side that is on a given
     map. Meanwhile each thread runs its parallel kernels on half of the
@@ -368,7 +368,7 @@ def render_outputs(segmentation, include_timings=True):
     same where numba's threading layer cannot run kernels from two threads
     at once (:mod:`segmap.threads`) and one thread makes them all.
     """
-    side_files = collections.deque([_label_image, _colour_images, _routing, _geojson])
+    side_files = collections.deque(_SIDE_JOBS)
     made, failed = {}, []
     # Two threads that both launch kernels on every core slow each other
     # down: on two cores the pair then took as long as one thread doing both.
@@ -450,6 +450,14 @@ def _colour_images(segmentation):
     # The overlay's rows are the same but at the centre markers, drawn over regions.png's.
     overlay = table_png_bytes(overlay_index(shown, cells, centres, index=index), overlay_table(n))
     return {"regions.png": regions, "overlay.png": overlay}
+
+
+#: The files that need no planner, in the order the helper thread takes them: routing.npz, whose
+#: zip is made in many short steps of interpreter work, while the main thread builds the planner,
+#: mostly in kernels; then the images, mostly Pillow's and numpy's work away from the interpreter,
+#: while the main thread makes the edge paths and the GraphML, all interpreter work. Taken the
+#: other way round the two threads' interpreter work coincided: 7-11 % longer over four maps.
+_SIDE_JOBS = (_routing, _label_image, _colour_images, _geojson)
 
 
 def write_segmentation(segmentation, folder, include_timings=True):

@@ -157,7 +157,7 @@ def test_the_two_writing_threads_share_the_cores_and_give_one_threads_bytes(monk
     segmentation = segment(load_map(REPO / "maps" / "office_cluttered.yaml"))
     seen = {}
     planner_build = writers.Planner.from_segmentation
-    draw_labels = writers._label_image
+    first, *others = writers._SIDE_JOBS
 
     def watched(name, func):
         def call(*args, **kwargs):
@@ -167,16 +167,16 @@ def test_the_two_writing_threads_share_the_cores_and_give_one_threads_bytes(monk
         return call
 
     monkeypatch.setattr(writers.Planner, "from_segmentation", watched("planner", planner_build))
-    monkeypatch.setattr(writers, "_label_image", watched("images", draw_labels))
+    monkeypatch.setattr(writers, "_SIDE_JOBS", (watched("side", first), *others))
     numba.set_num_threads(2)
     both = writers.render_outputs(segmentation, include_timings=False)
     # Each thread its own core; the caller's count is back afterwards.
-    assert seen == {"planner": (True, 1), "images": (False, 1)}
+    assert seen == {"planner": (True, 1), "side": (False, 1)}
     assert numba.get_num_threads() == 2
     monkeypatch.setattr(writers, "kernels_run_side_by_side", lambda: False)
     seen.clear()
     one = writers.render_outputs(segmentation, include_timings=False)
-    assert seen == {"planner": (True, 2), "images": (True, 2)}
+    assert seen == {"planner": (True, 2), "side": (True, 2)}
     assert one == both
 
 
