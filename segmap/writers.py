@@ -402,6 +402,7 @@ def render_outputs(segmentation, include_timings=True):
             planner = Planner.from_segmentation(segmentation)
             graphml = graphml_bytes(topological_graph(segmentation, planner))
             paths = paths_json_bytes(segmentation, planner)
+            record = segmentation_record(segmentation, include_timings)
             make(side_files.pop)
     except BaseException:
         side_files.clear()
@@ -416,7 +417,6 @@ def render_outputs(segmentation, include_timings=True):
              "regions.geojson": made["regions.geojson"], "paths.json": paths,
              "routing.npz": made["routing.npz"]}
     # Written last, so its presence means the folder is complete.
-    record = segmentation_record(segmentation, include_timings)
     files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
     return files
 
