@@ -464,17 +464,12 @@ def _row_touching(labels, r, first, second, diagonal, at, write):
     return n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, parallel=True, nogil=True)
 def touching_cells(labels):
     """Every pair of 8-neighbour cells with different labels (both >= 0).
 
     Each pair is listed once, from its first cell in raster order to the
     neighbour right of it, below it, below right or below left.
-
-    One thread: the sweep is bound by memory (two threads were 15 % faster on
-    a map of 18 M cells), and the planner calls it while the output files are
-    written on another thread, where a parallel kernel's idle workers would
-    spin on that thread's core.
 
     Returns
     -------
@@ -488,13 +483,13 @@ def touching_cells(labels):
     first = np.empty(0, dtype=np.int64)
     second = np.empty(0, dtype=np.int64)
     diagonal = np.empty(0, dtype=np.bool_)
-    for row in range(height):
+    for row in prange(height):
         starts[row + 1] = _row_touching(labels, np.int64(row), first, second, diagonal, 0, False)
     _row_starts(starts)
     first = np.empty(starts[height], dtype=np.int64)
     second = np.empty(starts[height], dtype=np.int64)
     diagonal = np.empty(starts[height], dtype=np.bool_)
-    for row in range(height):
+    for row in prange(height):
         _row_touching(labels, np.int64(row), first, second, diagonal, starts[row], True)
     return first, second, diagonal
 

@@ -11,17 +11,13 @@ Searches run over 8-neighbours with steps of 1 and sqrt(2) cells and break
 ties by cell index, so every result is the same whatever the thread count.
 The kernels that sweep the whole map release the interpreter (``nogil``), so
 the images encoded on another thread while the planner is built
-(:func:`segmap.writers.render_outputs`) are not held up by them. None of them
-runs in parallel: beside that thread each gets one core anyway, and a parallel
-kernel still wakes numba's OpenMP workers, which then spin for some
-milliseconds on the core the other thread needs (outputs of the small
-benchmark maps took 30 % longer for it).
+(:func:`segmap.writers.render_outputs`) are not held up by them.
 """
 
 import heapq
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .labels import _row_starts, find_root
 
@@ -487,7 +483,7 @@ def _seed_row(basin_labels, passable, seed_basin, working_col, base, r, basin, s
     return n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance, factor,
                   working_width):
     """Widest, then shortest, free paths from every labelled free cell to its basin's safe cells.
@@ -558,15 +554,16 @@ def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance,
         b = basin_of_cell[w]
         if b >= 0 and steps[w] >= 0 and alive[b]:
             seed_basin[w] = b
-    # Rows twice: each row's open cells counted, then numbered from where the
-    # row's stretch starts, so the open cells come in raster order.
+    # Rows in parallel, twice: each row's open cells counted, then numbered
+    # from where the row's stretch starts, so the open cells come in raster
+    # order on any number of threads.
     basin = np.empty(n, dtype=np.int32)
     slot = np.empty(n, dtype=np.int32)
     working_col = np.empty(width, dtype=np.int64)
     for c in range(width):
         working_col[c] = c // factor
     starts = np.zeros(height + 1, dtype=np.int64)
-    for r in range(height):
+    for r in prange(height):
         starts[r + 1] = _seed_row(basin_labels, passable, seed_basin, working_col,
                                   (r // factor) * working_width, r, basin, slot, 0, alive,
                                   basin, basin, False)
@@ -574,7 +571,7 @@ def descent_field(basin_labels, alive, basin_of_cell, steps, passable, distance,
     n_open = starts[height]
     cells = np.empty(n_open, dtype=np.int64)
     labels = np.empty(n_open, dtype=np.int32)
-    for r in range(height):
+    for r in prange(height):
         if starts[r + 1] > starts[r]:
             _seed_row(basin_labels, passable, seed_basin, working_col,
                       (r // factor) * working_width, r, basin, slot, starts[r], alive, cells,
