@@ -222,3 +222,26 @@ def test_regions_and_overlay_of_many_regions_are_palette_images():
         with Image.open(io.BytesIO(images[name])) as image:
             assert image.mode == "P", name
     assert _decoded(images["labels.png"])[1].astype(np.int32).tolist() == labels.tolist()
+
+
+def test_files_are_written_atomically_with_the_mode_a_plain_open_gives(tmp_path, monkeypatch):
+    import os
+
+    from segmap import writers
+
+    target = tmp_path / "out" / "file.bin"
+    writers.write_bytes(target, b"first")
+    plain = tmp_path / "plain.bin"
+    plain.write_bytes(b"x")
+    assert target.read_bytes() == b"first"
+    assert (target.stat().st_mode & 0o777) == (plain.stat().st_mode & 0o777)
+
+    # A failure before the rename leaves the old file and no temporary one.
+    def refuse(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(OSError, match="disk full"):
+        writers.write_bytes(target, b"second")
+    assert target.read_bytes() == b"first"
+    assert [p.name for p in target.parent.iterdir()] == ["file.bin"]
