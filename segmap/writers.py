@@ -358,14 +358,15 @@ def render_outputs(segmentation, include_timings=True):
     The files that need no planner (routing.npz, labels.png, the two colour
     images and regions.geojson) are made by a second thread, taken in that
     order (:data:`_SIDE_JOBS`), while this one builds the planner, the graph
-    and paths.json; this thread then takes what is left from the other end. Pillow, zlib and the kernels let
-    go of the interpreter while they work, so on a machine with a free core
-    most of the shorter side is hidden, whichever side that is on a given
-    map. Meanwhile each thread runs its parallel kernels on half of the
-    calling thread's cores (:func:`segmap.threads.kernel_threads`). Each file
-    is computed on its own, so the bytes are the same either way, and the
-    same where numba's threading layer cannot run kernels from two threads
-    at once (:mod:`segmap.threads`) and one thread makes them all.
+    and paths.json; this thread then takes what is left from the other end.
+    Pillow, zlib and the kernels let go of the interpreter while they work, so
+    on a machine with a free core most of the shorter side is hidden, whichever
+    side that is on a given map. Meanwhile each thread runs its parallel
+    kernels on half of the calling thread's cores
+    (:func:`segmap.threads.kernel_threads`). Each file is computed on its own,
+    so the bytes are the same either way, and the same where numba's threading
+    layer cannot run kernels from two threads at once (:mod:`segmap.threads`)
+    and one thread makes them all.
     """
     side_files = collections.deque(_SIDE_JOBS)
     made, failed = {}, []
