@@ -77,8 +77,10 @@ class Segmentation:
 
     def stats(self):
         """Counts worth reporting alongside the regions."""
+        # Every labelled cell is one region's (labels are the ids 1..n), so the regions' own
+        # counts add up to it without another pass over the map.
         return {**self.mean_shift.stats, "regions": self.n_regions,
-                "labelled_cells": int((self.labels > 0).sum()),
+                "labelled_cells": sum(int(region.n_cells) for region in self.regions),
                 "working_factor": self.working.factor,
                 "working_resolution": self.working.resolution}
 

@@ -48,6 +48,17 @@ def test_each_region_is_one_eight_connected_piece(office_result):
         assert pieces == 1
 
 
+def test_regions_are_the_labels_one_to_n_and_count_their_cells():
+    # Segmentation.stats() adds the regions' own counts instead of counting the labels again.
+    for result in (segment(with_unknown_border(office())), segment(rubble())):
+        labels = result.labels
+        assert [region.id for region in result.regions] == list(range(1, result.n_regions + 1))
+        assert int(labels.max()) == result.n_regions
+        for region in result.regions:
+            assert region.n_cells == int((labels == region.id).sum())
+        assert result.stats()["labelled_cells"] == int((labels > 0).sum())
+
+
 def test_no_label_on_obstacles_and_fill_reaches_every_connected_free_cell(office_result):
     grid, labels = office_result.grid, office_result.labels
     assert not np.any(labels[grid.cells != FREE])
