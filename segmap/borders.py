@@ -11,7 +11,7 @@ from the finer one's touching cells without another pass over the image.
 
 import numpy as np
 
-from .kernels.labels import touching_cells
+from .kernels.labels import best_in_groups, touching_cells
 
 
 def border_pairs(labels, distance):
@@ -71,10 +71,9 @@ def summarise_borders(pairs, distance):
     clearance = np.minimum(flat_distance[cell_a], flat_distance[cell_b])
     base = int(max(a.max(), b.max())) + 1
     key = a * base + b
-    order = np.lexsort((cell_b, cell_a, diagonal, -clearance, key))
-    key_sorted = key[order]
-    first_of_key = np.flatnonzero(np.r_[True, key_sorted[1:] != key_sorted[:-1]])
-    best = order[first_of_key]
+    # Of each pair, the touching cells of highest clearance, straight before diagonal, then
+    # by cell: one stable sort by pair and a scan of each pair's run.
+    best = best_in_groups(np.argsort(key, kind="stable"), key, clearance, diagonal, cell_a, cell_b)
     # Border cells: distinct (pair, cell) over both sides of every touching
     # pair, counted per pair from one sort (np.unique hashes, which is slower here).
     distinct = np.sort(np.concatenate([key, key]) * size + np.concatenate([cell_a, cell_b]))

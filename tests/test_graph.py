@@ -157,6 +157,28 @@ def test_border_pairs_pick_the_clearest_crossing():
     assert pairs["border_cells"][0] == 6
 
 
+def test_border_pairs_break_ties_as_a_sort_by_clearance_diagonal_and_cells_would():
+    # The crossing of each pair is the first of its touching cells sorted by highest clearance,
+    # straight before diagonal, then by the two cells (a scan per pair stands in for the sort).
+    from segmap.borders import touching_pairs
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        height, width = rng.integers(2, 30, 2)
+        labels = rng.integers(-1, rng.integers(2, 9), (height, width)).astype(np.int32)
+        distance = np.round(rng.random(labels.shape) * 3, 1)  # many equal clearances
+        a, b, cell_a, cell_b, diagonal = touching_pairs(labels)
+        if a.size == 0:
+            continue
+        pairs = border_pairs(labels, distance)
+        flat = distance.ravel()
+        key = a * (max(a.max(), b.max()) + 1) + b
+        order = np.lexsort((cell_b, cell_a, diagonal, -np.minimum(flat[cell_a], flat[cell_b]), key))
+        first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+        assert pairs["cell_a"].tolist() == cell_a[first].tolist()
+        assert pairs["cell_b"].tolist() == cell_b[first].tolist()
+
+
 @pytest.mark.parametrize("case", ["office_case", "benchmark_case"])
 def test_graphml_reads_back_unchanged(case, request):
     _, _, graph = request.getfixturevalue(case)

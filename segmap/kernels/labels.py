@@ -495,6 +495,41 @@ def touching_cells(labels):
 
 
 @njit(cache=True, nogil=True)
+def best_in_groups(order, key, clearance, diagonal, first, second):
+    """The best pair of each key: the index that sorting by (key, -clearance, diagonal,
+    first, second, index) puts first in its key's run.
+
+    ``order`` sorts ``key`` stably (``np.argsort(key, kind="stable")``), so one
+    scan of each run finds it: what ``np.lexsort`` over the five keys gave, in
+    a fraction of its time.
+
+    Returns
+    -------
+    ndarray of int64
+        One index per distinct key, in increasing key order.
+    """
+    n = order.shape[0]
+    best = np.empty(n, dtype=np.int64)
+    count = 0
+    k = 0
+    while k < n:
+        pick = order[k]
+        j = k + 1
+        while j < n and key[order[j]] == key[pick]:
+            i = order[j]
+            if (clearance[i] > clearance[pick] or (clearance[i] == clearance[pick] and (
+                    diagonal[i] < diagonal[pick] or (diagonal[i] == diagonal[pick] and (
+                        first[i] < first[pick] or (first[i] == first[pick] and
+                                                   second[i] < second[pick])))))):
+                pick = i
+            j += 1
+        best[count] = pick
+        count += 1
+        k = j
+    return best[:count]
+
+
+@njit(cache=True, nogil=True)
 def _grouped(keys, n_keys):
     # A counting sort: the indices of ``keys`` (0 .. n_keys - 1) grouped by key, in their
     # order within each group, and where each key's group starts (n_keys + 1 entries).
