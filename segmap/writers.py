@@ -403,6 +403,7 @@ def render_outputs(segmentation, include_timings=True):
             graphml = graphml_bytes(topological_graph(segmentation, planner))
             paths = paths_json_bytes(segmentation, planner)
             record = segmentation_record(segmentation, include_timings)
+            record = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
             make(side_files.pop)
     except BaseException:
         side_files.clear()
@@ -417,7 +418,7 @@ def render_outputs(segmentation, include_timings=True):
              "regions.geojson": made["regions.geojson"], "paths.json": paths,
              "routing.npz": made["routing.npz"]}
     # Written last, so its presence means the folder is complete.
-    files["segmentation.json"] = (json.dumps(record, indent=2, allow_nan=False) + "\n").encode()
+    files["segmentation.json"] = record
     return files
 
 
