@@ -180,6 +180,40 @@ def test_widest_cell_path_is_the_widest_then_the_shortest(seed):
     assert np.hypot(np.diff(rows), np.diff(cols)).sum() == pytest.approx(length)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_the_quick_search_finds_in_its_reach_what_it_finds_in_the_whole_window(seed):
+    # The quick search of widest_cell_path settles at most _QUICK_STEPS cells, so
+    # it is run in the part of the window it can reach (_quick_window): on open
+    # maps far larger than that reach, with ends near and far apart, it must
+    # find the same path (or none) as in the whole window.
+    from segmap.kernels.paths import _QUICK_STEPS, _cell_search, _quick_window
+
+    rng = np.random.default_rng(seed)
+    size = 2 * _QUICK_STEPS + 120
+    passable = np.kron(rng.random((size // 8, size // 8)) > 0.12, np.ones((8, 8), dtype=bool))
+    passable &= rng.random(passable.shape) > 0.02
+    width = passable.shape[1]
+    distance = distance_to_false(passable) * 0.05
+    free = np.flatnonzero(passable)
+    window = np.array([0, 0, *passable.shape])
+    found = reduced = 0
+    for _ in range(12):
+        start = rng.choice(free)
+        r, c = divmod(int(start), width)
+        spread = int(rng.choice([6, 40, _QUICK_STEPS + 40]))
+        near = free[(np.abs(free // width - r) <= spread) & (np.abs(free % width - c) <= spread)]
+        sources = np.array([start])
+        targets = np.sort(rng.choice(near, min(2, near.size), replace=False))
+        floor = float(rng.choice([0.0, 0.1]))
+        reach = _quick_window(width, sources, targets, window)
+        reduced += max(reach[2] - reach[0], 0) * max(reach[3] - reach[1], 0) < passable.size
+        whole = _cell_search(passable, distance, floor, sources, targets, window, _QUICK_STEPS)
+        quick = _cell_search(passable, distance, floor, sources, targets, reach, _QUICK_STEPS)
+        assert np.array_equal(quick, whole)
+        found += whole.size > 0
+    assert found and reduced, "the test compares nothing"
+
+
 # -- convergence and edge paths -------------------------------------------------------
 @pytest.mark.parametrize("case", CASES)
 def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):

@@ -791,7 +791,8 @@ def widest_cell_path(passable, distance, resolution, sources, targets, window):
     # No path is clearer than its two ends. Where one as clear as the lower
     # end runs nearly straight, A* over the cells that clear finds it in a
     # few steps, while the flood would cover every cell that clear first.
-    quick = _cell_search(passable, distance, cap, sources, targets, window, _QUICK_STEPS)
+    quick = _cell_search(passable, distance, cap, sources, targets,
+                         _quick_window(passable.shape[1], sources, targets, window), _QUICK_STEPS)
     if quick.shape[0] > 0:
         return quick
     floor = _best_bottleneck(passable, distance, resolution, sources, targets, window, cap)
@@ -802,6 +803,40 @@ def widest_cell_path(passable, distance, resolution, sources, targets, window):
 
 #: Cells the first, quick search of :func:`widest_cell_path` may settle before the flood.
 _QUICK_STEPS = 256
+
+
+@njit(cache=True, nogil=True)
+def _quick_window(width, sources, targets, window):
+    # The part of ``window`` that the quick search can reach: a cell it settles
+    # is at most _QUICK_STEPS steps from a source, so its neighbours lie within
+    # one more, and a search in this window settles the same cells in the same
+    # order (cells are ordered by row, then column, in any window) while it
+    # sets up arrays for these cells only, not for a window the size of a
+    # race track. When it splits the targets (A* aims at the nearest one) the
+    # whole window is kept; when it holds none, no target is within reach.
+    reach = _QUICK_STEPS + 1
+    top, left = window[0], window[1]
+    bottom, right = window[2], window[3]
+    lo_r, hi_r, lo_c, hi_c = np.inf, -np.inf, np.inf, -np.inf
+    for k in range(sources.shape[0]):
+        r = sources[k] // width
+        c = sources[k] - r * width
+        lo_r, hi_r = min(lo_r, r), max(hi_r, r)
+        lo_c, hi_c = min(lo_c, c), max(hi_c, c)
+    out = np.array([max(top, int(lo_r) - reach), max(left, int(lo_c) - reach),
+                    min(bottom, int(hi_r) + reach + 1), min(right, int(hi_c) + reach + 1)],
+                   dtype=np.int64)
+    inside = 0
+    for k in range(targets.shape[0]):
+        r = targets[k] // width
+        c = targets[k] - r * width
+        if out[0] <= r < out[2] and out[1] <= c < out[3]:
+            inside += 1
+    if inside == 0:
+        out[2] = out[0]  # empty: no target within reach
+    elif inside < targets.shape[0]:
+        return window.copy()
+    return out
 
 
 @njit(cache=True, nogil=True)
