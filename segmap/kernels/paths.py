@@ -777,9 +777,10 @@ def widest_cell_path(passable, distance, resolution, sources, targets, window):
 
     Two searches: a flood from the sources by decreasing clearance finds the
     best bottleneck, then A* finds the shortest path over the cells at least
-    that clear. Only the flood visits the cells clearer than the bottleneck,
-    settling each once from a bucket queue (a heap where the buckets would
-    outnumber the window's cells).
+    that clear. Only the flood visits the cells clearer than the bottleneck:
+    level by level, clearest first, each level a plain fill of what it
+    reaches, so each cell is settled once and waits in a bucket queue at most
+    once (a heap where the buckets would outnumber the window's cells).
 
     ``distance`` must be a distance transform in metres (each value the
     square root of a whole number of squared cells, times ``resolution``):
@@ -866,7 +867,10 @@ def _window_of(shape, window):
 def _best_bottleneck(passable, distance, resolution, sources, targets, window, cap):
     # The highest least clearance of a path from a source to a target inside
     # the window, -1 if none: a flood from the sources by decreasing clearance,
-    # capped at ``cap`` (no path is clearer than its ends).
+    # capped at ``cap`` (no path is clearer than its ends). It goes by levels
+    # (:func:`_fill_level`): the cells the sources reach through cells at least
+    # ``cap`` clear, then, clearest first, each cell beside a filled one and
+    # what it reaches through cells at least as clear as itself.
     width = passable.shape[1]
     r0, c0, r1, c1 = _window_of(passable.shape, window)
     n = (r1 - r0) * (c1 - c0)
@@ -878,29 +882,40 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
             is_target[(tr - r0) * (c1 - c0) + (tc - c0)] = True
     best = np.full(n, -1.0)
     done = np.zeros(n, dtype=np.bool_)
-    raised = np.empty(max(sources.shape[0], 8), dtype=np.int64)
-    count = _seed_flood(passable, distance, sources, window, cap, best, raised)
+    seeds = np.empty(max(sources.shape[0], 1), dtype=np.int64)
+    count = _seed_flood(passable, distance, sources, window, cap, best, seeds)
+    # Each cell is filled once and waits in the queue at most once (at its own
+    # clearance, the most it can have below the level that touched it).
+    stack = np.empty(n, dtype=np.int64)
+    lower = np.empty(n + count, dtype=np.int64)
+    reached, count = _fill_level(passable, distance, window, cap, best, done, is_target,
+                                 seeds, count, stack, lower)
+    if reached:
+        return cap
     scale = 1.0 / (resolution * resolution)
     top_level = int(cap * cap * scale + 0.5)
+    start = np.empty(1, dtype=np.int64)
     if top_level > 4 * n + 64:
         # Ends far clearer than the window is wide (open space at a fine
         # resolution): more buckets than cells, so a heap instead.
-        heap = [(-best[raised[k]], raised[k]) for k in range(count)]
+        heap = [(-best[lower[k]], lower[k]) for k in range(count)]
         heapq.heapify(heap)
         while len(heap) > 0:
             _, i = heapq.heappop(heap)
             if done[i]:
                 continue
-            done[i] = True
-            if is_target[i]:
+            start[0] = i
+            reached, count = _fill_level(passable, distance, window, best[i], best, done,
+                                         is_target, start, 1, stack, lower)
+            if reached:
                 return best[i]
-            for k in range(_raise_neighbours(passable, distance, window, i, best, done, raised)):
-                heapq.heappush(heap, (-best[raised[k]], raised[k]))
+            for k in range(count):
+                heapq.heappush(heap, (-best[lower[k]], lower[k]))
         return -1.0
     # Buckets by squared clearance in cells, as linked lists of entries.
     head = np.full(top_level + 1, -1, dtype=np.int64)
-    entry_cell = np.empty(n + count, dtype=np.int64)
-    entry_next = np.empty(n + count, dtype=np.int64)
+    entry_cell = np.empty(n + 1, dtype=np.int64)
+    entry_next = np.empty(n + 1, dtype=np.int64)
     n_entries = 0
     level = top_level
     while True:
@@ -908,9 +923,9 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
             if n_entries == entry_cell.shape[0]:
                 entry_cell = _grown(entry_cell)
                 entry_next = _grown(entry_next)
-            value = best[raised[k]]
+            value = best[lower[k]]
             bucket = int(value * value * scale + 0.5)
-            entry_cell[n_entries] = raised[k]
+            entry_cell[n_entries] = lower[k]
             entry_next[n_entries] = head[bucket]
             head[bucket] = n_entries
             n_entries += 1
@@ -924,10 +939,67 @@ def _best_bottleneck(passable, distance, resolution, sources, targets, window, c
         i = entry_cell[e]
         if done[i]:
             continue
-        done[i] = True
-        if is_target[i]:
+        start[0] = i
+        reached, count = _fill_level(passable, distance, window, best[i], best, done, is_target,
+                                     start, 1, stack, lower)
+        if reached:
             return best[i]
-        count = _raise_neighbours(passable, distance, window, i, best, done, raised)
+
+
+@njit(cache=True, nogil=True)
+def _fill_level(passable, distance, window, value, best, done, is_target, starts, count, stack,
+                lower):
+    # One level of the flood. The cells the starts at ``value`` reach through
+    # cells at least ``value`` clear all end at ``value``: the cells clearer
+    # than that were filled before, so none reaches them at more, and the
+    # order of settling them does not matter. A plain fill settles them (on an
+    # open map nearly every cell of the window is one of them). Their other
+    # neighbours go into ``lower`` at their own clearance, the most they can
+    # have; so do the starts below ``value`` (the seeds below ``cap``).
+    # Returns whether it reached a target, and how many cells ``lower`` holds.
+    r0, c0, r1, c1 = _window_of(passable.shape, window)
+    wh = r1 - r0
+    ww = c1 - c0
+    depth = 0
+    n_lower = 0
+    for k in range(count):
+        i = starts[k]
+        if best[i] >= value:
+            if not done[i]:
+                done[i] = True
+                if is_target[i]:
+                    return True, 0
+                stack[depth] = i
+                depth += 1
+        else:
+            lower[n_lower] = i
+            n_lower += 1
+    while depth > 0:
+        depth -= 1
+        i = stack[depth]
+        lr = i // ww
+        lc = i - lr * ww
+        for k in range(8):
+            rr = lr + _NEIGHBOUR_ROWS[k]
+            cc = lc + _NEIGHBOUR_COLS[k]
+            if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
+                continue
+            j = rr * ww + cc
+            if done[j]:
+                continue
+            clearance = distance[rr + r0, cc + c0]
+            if clearance >= value:
+                best[j] = value
+                done[j] = True
+                if is_target[j]:
+                    return True, 0
+                stack[depth] = j
+                depth += 1
+            elif clearance > best[j]:
+                best[j] = clearance
+                lower[n_lower] = j
+                n_lower += 1
+    return False, n_lower
 
 
 @njit(cache=True, nogil=True)
@@ -947,33 +1019,6 @@ def _seed_flood(passable, distance, sources, window, cap, best, seeded):
                 best[local] = value
                 seeded[count] = local
                 count += 1
-    return count
-
-
-@njit(cache=True, nogil=True)
-def _raise_neighbours(passable, distance, window, i, best, done, raised):
-    # The flood's step from window cell ``i``: each passable neighbour not yet
-    # done gets the lower of i's value and its own clearance where that is
-    # higher than its value so far; those neighbours go into ``raised``.
-    r0, c0, r1, c1 = _window_of(passable.shape, window)
-    wh = r1 - r0
-    ww = c1 - c0
-    lr = i // ww
-    lc = i - lr * ww
-    count = 0
-    for k in range(8):
-        rr = lr + _NEIGHBOUR_ROWS[k]
-        cc = lc + _NEIGHBOUR_COLS[k]
-        if rr < 0 or rr >= wh or cc < 0 or cc >= ww or not passable[rr + r0, cc + c0]:
-            continue
-        j = rr * ww + cc
-        if done[j]:
-            continue
-        value = min(best[i], distance[rr + r0, cc + c0])
-        if value > best[j]:
-            best[j] = value
-            raised[count] = j
-            count += 1
     return count
 
 
