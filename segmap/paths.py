@@ -40,7 +40,6 @@ the stretch it replaces. Neither changes the regions a route visits.
 
 import hashlib
 import io
-import math
 import json
 import zipfile
 from dataclasses import dataclass
@@ -55,10 +54,11 @@ from .grid import FREE, OCCUPIED
 from .io import image_origin
 from .jsontext import dumps_with_raw, json_bytes, placeholder, point_list_texts
 from .kernels.labels import components
-from .kernels.paths import (ascent_of, block_centres, chain_measures, checked_polyline,
-                            descent_field, drop_collinear, point_clearances,
-                            polyline_clearances, pull_keeping_clearance, shared_tail,
-                            widest_cell_path)
+from .kernels.paths import (DETOUR_APART, DETOUR_FOUND, DETOUR_NOT_FREE, ascent_of,
+                            block_centres, chain_measures, checked_polyline, descent_field,
+                            detour_cells, point_clearances, polyline_clearances,
+                            pull_keeping_clearance, pulled_detour, repaired_polyline,
+                            shared_tail)
 
 COSTS = ("length", "clearance")
 #: Decimals kept on every metric value of the graph and path files (micrometres).
@@ -505,73 +505,23 @@ class Planner:
             np.ascontiguousarray(cols, dtype=np.float64), GRAZING_RATIO)
         if to_fix.size == 0:
             return rows, cols, clearance if rows.shape[0] >= 2 else None
-        out_r, out_c = [rows[:to_fix[0] + 1]], [cols[:to_fix[0] + 1]]
-        for n, k in enumerate(to_fix.tolist()):
-            detour_r, detour_c = self._free_detour(rows[k], cols[k], rows[k + 1], cols[k + 1])
-            if clearance[k] >= 0:
-                # A grazing segment is kept when the detour is no clearer.
-                detour_clearance = polyline_clearances(self.passable, self.distance_m,
-                                                       detour_r, detour_c).min()
-                if detour_clearance <= clearance[k]:
-                    detour_r, detour_c = rows[k:k + 2], cols[k:k + 2]
-            out_r.append(detour_r[1:])
-            out_c.append(detour_c[1:])
-            stop = to_fix[n + 1] + 1 if n + 1 < to_fix.size else rows.shape[0]
-            out_r.append(rows[k + 2:stop])
-            out_c.append(cols[k + 2:stop])
-        rows, cols = np.concatenate(out_r), np.concatenate(out_c)
-        keep = drop_collinear(rows, cols)
-        return rows[keep], cols[keep], None
-
-    def _free_detour(self, r0, c0, r1, c1):
-        # The widest free path between two free points, via the centres of
-        # cells that hold them, pulled taut without lowering its clearance.
-        return self._pulled(r0, c0, r1, c1, self._widest_cells(r0, c0, r1, c1))
-
-    def _pulled(self, r0, c0, r1, c1, cells):
-        cell_r, cell_c = np.divmod(cells, self.grid.shape[1])
-        rows = np.concatenate([[r0], cell_r.astype(np.float64), [r1]])
-        cols = np.concatenate([[c0], cell_c.astype(np.float64), [c1]])
-        keep = pull_keeping_clearance(self.passable, self.distance_m, rows, cols)
-        return rows[keep], cols[keep]
+        # The repairs in one call: on a real map a path may need dozens.
+        fixed_r, fixed_c, status, at = repaired_polyline(
+            self.passable, self.distance_m, self.component, self.grid.resolution, rows, cols,
+            clearance, to_fix, REPAIR_MARGIN)
+        if status != DETOUR_FOUND:
+            raise _detour_error(status, rows[at], cols[at], rows[at + 1], cols[at + 1])
+        return fixed_r, fixed_c, None
 
     def _widest_cells(self, r0, c0, r1, c1):
         # The cells of the widest free path between two free points of one
-        # component. The search starts in a window around the two points and
-        # doubles its margin until it finds one, so a repair costs what its
-        # detour needs rather than the whole map.
-        sources = self._cells_holding(r0, c0)
-        targets = self._cells_holding(r1, c1)
-        if sources.size == 0 or targets.size == 0:
-            raise SegmapError(f"internal: a path point ({r0}, {c0}) or ({r1}, {c1}) is not free")
-        if self.component.ravel()[sources[0]] != self.component.ravel()[targets[0]]:
-            raise SegmapError(f"internal: ({r0}, {c0}) and ({r1}, {c1}) lie in parts of the "
-                              "free space that do not connect")
-        height, width = self.grid.shape
-        margin = max(REPAIR_MARGIN, int(max(abs(r1 - r0), abs(c1 - c0))))
-        while True:
-            window = np.array([min(r0, r1) - margin, min(c0, c1) - margin,
-                               max(r0, r1) + margin + 2, max(c0, c1) + margin + 2], dtype=np.int64)
-            cells = widest_cell_path(self.passable, self.distance_m, self.grid.resolution,
-                                     sources, targets, window)
-            whole = window[0] <= 0 and window[1] <= 0 and window[2] >= height and window[3] >= width
-            if cells.size or whole:
-                break
-            margin *= 2
-        if cells.size == 0:
-            raise SegmapError(f"internal: no free path between ({r0}, {c0}) and ({r1}, {c1})")
+        # component (:func:`segmap.kernels.paths.detour_cells`).
+        cells, status = detour_cells(self.passable, self.distance_m, self.component,
+                                     self.grid.resolution, float(r0), float(c0), float(r1),
+                                     float(c1), REPAIR_MARGIN)
+        if status != DETOUR_FOUND:
+            raise _detour_error(status, r0, c0, r1, c1)
         return cells
-
-    def _cells_holding(self, r, c):
-        # The passable cells whose closed squares hold the point (one to four),
-        # row by row; plain arithmetic, since a repair asks this of both ends.
-        height, width = self.grid.shape
-        r, c = float(r), float(c)
-        rows = sorted({math.floor(r + 0.5), math.ceil(r - 0.5)})
-        cols = sorted({math.floor(c + 0.5), math.ceil(c - 0.5)})
-        cells = [row * width + col for row in rows for col in cols
-                 if 0 <= row < height and 0 <= col < width and self.passable[row, col]]
-        return np.array(cells, dtype=np.int64)
 
     def _component_of_cell(self, cell):
         return int(self.component.ravel()[cell])
@@ -661,7 +611,8 @@ class Planner:
         # The widest free path, for two points the basin graph does not join;
         # the regions and basins are those of the cells it passes.
         cells = self._widest_cells(r0, c0, r1, c1)
-        rows, cols = self._pulled(r0, c0, r1, c1, cells)
+        rows, cols = pulled_detour(self.passable, self.distance_m, float(r0), float(c0),
+                                   float(r1), float(c1), cells)
         labels = self.descent_basin[cells]
         basins = _without_repeats(labels[labels >= 0].tolist())
         regions = _without_repeats(self.region_of_basin[np.asarray(basins, dtype=np.int64)]
@@ -836,6 +787,16 @@ class Planner:
 
 def _xy(point):
     return ", ".join(f"{float(v):g}" for v in point)
+
+
+def _detour_error(status, r0, c0, r1, c1):
+    # The error of a repair that found no path (an internal invariant failed).
+    if status == DETOUR_NOT_FREE:
+        return SegmapError(f"internal: a path point ({r0}, {c0}) or ({r1}, {c1}) is not free")
+    if status == DETOUR_APART:
+        return SegmapError(f"internal: ({r0}, {c0}) and ({r1}, {c1}) lie in parts of the "
+                           "free space that do not connect")
+    return SegmapError(f"internal: no free path between ({r0}, {c0}) and ({r1}, {c1})")
 
 
 def _without_repeats(values):

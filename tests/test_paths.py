@@ -214,6 +214,44 @@ def test_the_quick_search_finds_in_its_reach_what_it_finds_in_the_whole_window(s
     assert found and reduced, "the test compares nothing"
 
 
+def test_clean_repairs_every_step_through_a_wall_and_keeps_the_ends(office_case):
+    # A room of the office and the corridor, apart by a wall with a door: polylines
+    # from the room to the corridor and back, most of their steps straight through
+    # the wall. Every repaired polyline is free, with the same ends, in one call
+    # for all its repairs (two in a row where both steps cross the wall).
+    segmentation, planner = office_case
+    passable = segmentation.passable
+    free = np.argwhere(passable)
+    # Points on both sides of the wall between the corridor and the rooms above it.
+    room = free[(free[:, 0] < 100) & (free[:, 1] > 30) & (free[:, 1] < 100)]
+    corridor = free[(free[:, 0] > 125) & (free[:, 0] < 155) & (free[:, 1] > 30)
+                    & (free[:, 1] < 100)]
+    distance = planner.distance_m
+    repaired = 0
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        a, b, c = room[rng.integers(len(room))], corridor[rng.integers(len(corridor))], \
+            room[rng.integers(len(room))]
+        rows = np.array([a[0], b[0], c[0]], dtype=float) + 0.25
+        cols = np.array([a[1], b[1], c[1]], dtype=float) - 0.25
+        blocked = [segment_clearance(passable, distance, rows[k], cols[k], rows[k + 1],
+                                     cols[k + 1]) < 0 for k in range(2)]
+        fixed_r, fixed_c = planner.clean(rows, cols)
+        assert (fixed_r[0], fixed_c[0]) == (rows[0], cols[0])
+        assert (fixed_r[-1], fixed_c[-1]) == (rows[-1], cols[-1])
+        assert_path_free(passable, fixed_r, fixed_c)
+        repaired += sum(blocked)
+        if any(blocked):
+            assert fixed_r.size > 3, "a step through the wall was kept"
+    assert repaired, "no step went through the wall: the test repairs nothing"
+    # A path whose points are not free, or in parts of the free space apart, is an internal
+    # error, said in one line.
+    inside_wall = np.argwhere(~passable & (np.arange(passable.shape[0])[:, None] == 118))[0]
+    with pytest.raises(SegmapError, match="internal: .* is not free"):
+        planner.clean(np.array([room[0][0], inside_wall[0]], dtype=float),
+                      np.array([room[0][1], inside_wall[1]], dtype=float))
+
+
 # -- convergence and edge paths -------------------------------------------------------
 @pytest.mark.parametrize("case", CASES)
 def test_every_edge_path_is_free_and_runs_centre_to_centre(case, request):

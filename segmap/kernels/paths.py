@@ -802,6 +802,143 @@ def widest_cell_path(passable, distance, resolution, sources, targets, window):
     return _cell_search(passable, distance, floor, sources, targets, window, -1)
 
 
+#: What :func:`detour_cells` found: a path, or why there is none.
+DETOUR_FOUND, DETOUR_NOT_FREE, DETOUR_APART, DETOUR_NONE = 0, 1, 2, 3
+
+
+@njit(cache=True, nogil=True)
+def _cells_holding(passable, r, c):
+    # The passable cells whose closed squares hold the point (one to four), row by row.
+    height, width = passable.shape
+    ra, rb = _axis_cells(r)
+    ca, cb = _axis_cells(c)
+    out = np.empty(4, dtype=np.int64)
+    count = 0
+    for rr in range(ra, rb + 1):
+        for cc in range(ca, cb + 1):
+            if 0 <= rr < height and 0 <= cc < width and passable[rr, cc]:
+                out[count] = rr * width + cc
+                count += 1
+    return out[:count]
+
+
+@njit(cache=True, nogil=True)
+def detour_cells(passable, distance, component, resolution, r0, c0, r1, c1, least_margin):
+    """The cells of the widest free path between two free points of one component.
+
+    The search starts in a window around the two points (a margin of the
+    larger of ``least_margin`` and the points' distance along an axis) and
+    doubles its margin until it finds one, so a repair costs what its detour
+    needs rather than the whole map.
+
+    Returns
+    -------
+    cells : ndarray of int64
+        Flat cells of the path (:func:`widest_cell_path`), empty without one.
+    status : int
+        DETOUR_FOUND, or why there is no path: a point is in no passable
+        cell (DETOUR_NOT_FREE), the points lie in different components
+        (DETOUR_APART), or no path joins them (DETOUR_NONE).
+    """
+    height, width = passable.shape
+    sources = _cells_holding(passable, r0, c0)
+    targets = _cells_holding(passable, r1, c1)
+    if sources.shape[0] == 0 or targets.shape[0] == 0:
+        return sources[:0], DETOUR_NOT_FREE
+    flat_component = component.ravel()
+    if flat_component[sources[0]] != flat_component[targets[0]]:
+        return sources[:0], DETOUR_APART
+    margin = max(least_margin, int(max(abs(r1 - r0), abs(c1 - c0))))
+    window = np.empty(4, dtype=np.int64)
+    while True:
+        window[0] = int(min(r0, r1) - margin)
+        window[1] = int(min(c0, c1) - margin)
+        window[2] = int(max(r0, r1) + margin + 2)
+        window[3] = int(max(c0, c1) + margin + 2)
+        cells = widest_cell_path(passable, distance, resolution, sources, targets, window)
+        if cells.shape[0] > 0:
+            return cells, DETOUR_FOUND
+        if window[0] <= 0 and window[1] <= 0 and window[2] >= height and window[3] >= width:
+            return cells, DETOUR_NONE
+        margin *= 2
+
+
+@njit(cache=True, nogil=True)
+def pulled_detour(passable, distance, r0, c0, r1, c1, cells):
+    """The polyline from one point through the centres of ``cells`` to the other, pulled taut
+    without lowering its clearance (:func:`pull_keeping_clearance`)."""
+    width = passable.shape[1]
+    n = cells.shape[0]
+    rows = np.empty(n + 2)
+    cols = np.empty(n + 2)
+    rows[0], cols[0] = r0, c0
+    for k in range(n):
+        rows[k + 1] = cells[k] // width
+        cols[k + 1] = cells[k] - (cells[k] // width) * width
+    rows[n + 1], cols[n + 1] = r1, c1
+    keep = _pull(passable, distance, rows, cols, True)
+    return rows[keep], cols[keep]
+
+
+@njit(cache=True, nogil=True)
+def repaired_polyline(passable, distance, component, resolution, rows, cols, clearance, to_fix,
+                      least_margin):
+    """A polyline with its segments ``to_fix`` (:func:`checked_polyline`) replaced by detours.
+
+    Each is replaced by the widest free path between its ends
+    (:func:`detour_cells`, :func:`pulled_detour`); a grazing segment
+    (``clearance`` >= 0, so free) is kept where its detour is no clearer.
+    Repeated and collinear points are dropped from the result.
+
+    Returns
+    -------
+    rows, cols : ndarray of float64
+    status : int
+        DETOUR_FOUND, or :func:`detour_cells`' reason for the segment ``at``
+        (then ``rows`` and ``cols`` are empty).
+    at : int
+    """
+    n = rows.shape[0]
+    out_r = np.empty(n)
+    out_c = np.empty(n)
+    m = 0
+    previous = 0  # the points before this one are copied
+    for f in range(to_fix.shape[0]):
+        k = to_fix[f]
+        for q in range(previous, k + 1):
+            out_r, out_c = _appended(out_r, out_c, m, rows[q], cols[q])
+            m += 1
+        previous = k + 2
+        r0, c0, r1, c1 = rows[k], cols[k], rows[k + 1], cols[k + 1]
+        cells, status = detour_cells(passable, distance, component, resolution, r0, c0, r1, c1,
+                                     least_margin)
+        if status != DETOUR_FOUND:
+            return rows[:0], cols[:0], status, k
+        detour_r, detour_c = pulled_detour(passable, distance, r0, c0, r1, c1, cells)
+        if clearance[k] >= 0.0 and \
+                polyline_clearances(passable, distance, detour_r, detour_c).min() <= clearance[k]:
+            detour_r, detour_c = rows[k:k + 2], cols[k:k + 2]
+        for q in range(1, detour_r.shape[0]):
+            out_r, out_c = _appended(out_r, out_c, m, detour_r[q], detour_c[q])
+            m += 1
+    for q in range(previous, n):
+        out_r, out_c = _appended(out_r, out_c, m, rows[q], cols[q])
+        m += 1
+    keep = drop_collinear(out_r[:m], out_c[:m])
+    return out_r[:m][keep], out_c[:m][keep], DETOUR_FOUND, -1
+
+
+@njit(cache=True, nogil=True)
+def _appended(rows, cols, m, r, c):
+    # rows[m], cols[m] = r, c, the arrays grown first when full.
+    if m == rows.shape[0]:
+        rows = _grown(rows)
+        cols = _grown(cols)
+    rows[m] = r
+    cols[m] = c
+    return rows, cols
+
+
 #: Cells the first, quick search of :func:`widest_cell_path` may settle before the flood.
 _QUICK_STEPS = 256
 
