@@ -57,10 +57,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .errors import SegmapError
-from .kernels.labels import border_cells, distance_to_false
+from .kernels.labels import (border_cells, distance_to_false, gaussian_smooth_nearest,
+                             sobel_nearest)
 from .kernels.walls import (face_runs, line_openings, paint_pieces, piece_sides, snap_to_pieces,
                             strongest_runs)
 
@@ -183,14 +183,15 @@ def wall_faces(obstacle, resolution, roughness=0.05):
     near_free[:, :-1] |= free[:, 1:]
     faces = obstacle & near_free
     scale = max(roughness / resolution, 1.0)
-    smooth = ndimage.gaussian_filter(obstacle.astype(np.float32), 1.0, mode="nearest")
-    g_row = ndimage.sobel(smooth, axis=0, mode="nearest")
-    g_col = ndimage.sobel(smooth, axis=1, mode="nearest")
+    # scipy.ndimage's filters, to the bit, without its import in every segmentation.
+    smooth = gaussian_smooth_nearest(obstacle.astype(np.float32), 1.0)
+    g_row = sobel_nearest(smooth, 0)
+    g_col = sobel_nearest(smooth, 1)
     # The structure tensor: the edge's orientation averaged over the scale,
     # which a single gradient of a stair-stepped scan would not give.
-    j_cc = ndimage.gaussian_filter(g_col * g_col, scale, mode="nearest")
-    j_rr = ndimage.gaussian_filter(g_row * g_row, scale, mode="nearest")
-    j_rc = ndimage.gaussian_filter(g_row * g_col, scale, mode="nearest")
+    j_cc = gaussian_smooth_nearest(g_col * g_col, scale)
+    j_rr = gaussian_smooth_nearest(g_row * g_row, scale)
+    j_rc = gaussian_smooth_nearest(g_row * g_col, scale)
     cc, rr, rc = j_cc[faces], j_rr[faces], j_rc[faces]
     # The gradient's angle, in the (col, row) frame of the direction vectors; the wall runs across it.
     gradient = 0.5 * np.arctan2(2.0 * rc, cc - rr)
@@ -232,11 +233,14 @@ def dominant_directions(angle, weight, *, angle_tolerance=6.0, min_share=0.05):
     half = max(int(round(angle_tolerance * 10)), 1)
     share = _circular_sum(fine, half) / total
     peaks = []
-    for peak in np.argsort(-share, kind="stable"):
-        if share[peak] < min_share:
-            break
-        if all(min(abs(peak - other), bins - abs(peak - other)) > 2 * half for other in peaks):
-            peaks.append(int(peak))
+    # Bins within twice the tolerance of a peak found (round the circle) hold no other peak.
+    taken = np.zeros(bins, dtype=bool)
+    near = np.arange(-2 * half, 2 * half + 1)
+    order = np.argsort(-share, kind="stable")
+    for peak in order[:np.count_nonzero(share >= min_share)].tolist():
+        if not taken[peak]:
+            peaks.append(peak)
+            taken[(peak + near) % bins] = True
     angle = np.asarray(angle, dtype=np.float64)
     doubled = 2.0 * angle
     cos, sin = weight * np.cos(doubled), weight * np.sin(doubled)
@@ -291,23 +295,36 @@ def refine_direction(rows, cols, direction, span=3.0, step=0.1):
     if len(rows) < 2:
         return direction
     rows, cols = np.asarray(rows, dtype=np.float64), np.asarray(cols, dtype=np.float64)
-    best, best_score = direction, -1.0
     offsets = np.arange(-span, span + step / 2, step)
     # Nearest to the faces' own orientation first, so that a tie keeps it.
-    for offset in offsets[np.argsort(np.abs(offsets), kind="stable")]:
-        a = direction + math.radians(offset)
-        rho = rows * math.cos(a) - cols * math.sin(a)
-        rho = rho - rho.min()
-        # Each cell shared between the two bins around it, so that only a line
-        # whose cells all fall on one bin centre scores the most.
-        low = np.floor(rho).astype(np.int64)
-        high_share = rho - low
-        counts = (np.bincount(low, weights=1.0 - high_share, minlength=low.max() + 2)
-                  + np.bincount(low + 1, weights=high_share, minlength=low.max() + 2))
-        score = float((counts * counts).sum())
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+    angles = direction + np.radians(offsets)
+    # Many candidates at once, one row of projections each, a few million values at a time.
+    block = max(1, (1 << 22) // len(rows))
+    scores = []
+    for start in range(0, len(angles), block):
+        scores.extend(_line_sharpness(rows, cols, angles[start:start + block]))
+    best, best_score = direction, -1.0
+    for a, score in zip(angles.tolist(), scores):
         if score > best_score * (1.0 + 1e-9):
             best, best_score = a, score
     return float(np.mod(best, np.pi))
+
+
+def _line_sharpness(rows, cols, angles):
+    # For each angle, the sum of squared counts of the cells projected onto its normal in bins
+    # of one cell, each cell shared between the two bins around it, so that only a line whose
+    # cells all fall on one bin centre scores the most.
+    rho = rows * np.cos(angles)[:, None] - cols * np.sin(angles)[:, None]
+    rho -= rho.min(axis=1, keepdims=True)
+    low = np.floor(rho).astype(np.int64)
+    high_share = rho - low
+    n_bins = int(low.max()) + 2
+    index = (low + (np.arange(len(angles)) * n_bins)[:, None]).ravel()
+    size = len(angles) * n_bins
+    counts = (np.bincount(index, weights=(1.0 - high_share).ravel(), minlength=size)
+              + np.bincount(index + 1, weights=high_share.ravel(), minlength=size))
+    return (counts.reshape(len(angles), n_bins) ** 2).sum(axis=1).tolist()
 
 
 def _frame(shape, direction):
@@ -443,8 +460,12 @@ def side_counts(labels, lines, reach_cells, kinds=(0,)):
     if not rows:
         return np.zeros((0, 4), dtype=np.int64)
     found = np.concatenate(rows)
-    keys, counts = np.unique(found, axis=0, return_counts=True)
-    return np.c_[keys, counts]
+    # One integer key per (piece, label, side), ordered as the triples are.
+    n_labels = int(found[:, 1].max()) + 1 if found.shape[0] else 1
+    keys, counts = np.unique((found[:, 0] * n_labels + found[:, 1]) * 2 + found[:, 2],
+                             return_counts=True)
+    pieces, rest = np.divmod(keys, 2 * n_labels)
+    return np.c_[pieces, rest // 2, rest % 2, counts]
 
 
 def near_openings(openings, resolution, line_distance=0.2):
@@ -663,3 +684,5 @@ class WallTest:
         self.sides.fused(keep, gone)
         if self.inner is not None:
             self.inner.fused(keep, gone)
+
+

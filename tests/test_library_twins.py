@@ -11,7 +11,8 @@ from scipy.spatial import ConvexHull
 
 from segmap.clearance import GAUSSIAN_TRUNCATE, pool
 from segmap.geometry import convex_hull
-from segmap.kernels.labels import (components, gaussian_smooth, inscribed_radii, label_pieces,
+from segmap.kernels.labels import (components, gaussian_smooth, gaussian_smooth_nearest,
+                                   inscribed_radii, label_pieces, sobel_nearest,
                                    largest_piece_of_each_label)
 
 
@@ -92,6 +93,19 @@ def test_components_of_no_cells():
         assert labels.shape == shape and not labels.any()
 
 
+@pytest.mark.parametrize("shape", [(40, 65), (1, 9), (9, 1), (3, 3)])
+@pytest.mark.parametrize("sigma", [1.0, 1.7])
+def test_the_wall_faces_filters_are_scipys_in_mode_nearest_to_the_last_bit(shape, sigma):
+    rng = np.random.default_rng(shape[0] * 100 + shape[1])
+    for values in ((rng.random(shape) < 0.3).astype(np.float32),
+                   (rng.random(shape) * 3).astype(np.float32)):
+        expected = ndimage.gaussian_filter(values, sigma, mode="nearest")
+        assert np.array_equal(gaussian_smooth_nearest(values, sigma), expected)
+        for axis in (0, 1):
+            expected = ndimage.sobel(values, axis=axis, mode="nearest")
+            assert np.array_equal(sobel_nearest(values, axis), expected)
+
+
 def test_segmentation_does_not_import_scipy_ndimage_or_spatial():
     import subprocess
     import sys
@@ -101,6 +115,8 @@ def test_segmentation_does_not_import_scipy_ndimage_or_spatial():
             "c = np.zeros((120, 160), np.uint8); c[:3] = 100; c[-3:] = 100; c[:, :3] = 100; "
             "c[:, -3:] = 100; c[:, 80] = 100; c[50:70, 80] = 0; "
             "segment(OccupancyGrid(c, 0.05)); "
+            # the wall lines, which the fusion asks about where a corridor narrows
+            "from segmap.walls import wall_lines; wall_lines(c == 100, 0.05); "
             "print(sorted(m for m in sys.modules if m.startswith(('scipy.ndimage', 'scipy.spatial'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -14,7 +14,7 @@ from segmap.errors import SegmapError
 from segmap.fusion import fuse_by_saddle
 from segmap.regions import Partition
 from segmap.walls import (LineSides, WallParams, WallTest, border_wall_cells, near_openings,
-                          side_counts, snap_borders, wall_lines)
+                          refine_direction, side_counts, snap_borders, wall_lines)
 
 RES = 0.05
 
@@ -284,3 +284,46 @@ def test_wall_test_leaves_high_scores_and_unseparated_pairs_to_the_inner_decisio
     assert inner.asked[-1] == (0, 1)
     test.fused(0, 2)
     assert inner.joined == [(0, 2)]
+
+
+def test_refine_direction_scores_every_candidate_as_one_at_a_time_would():
+    # The candidates are scored in blocks of rows; the choice must be the one a plain loop over
+    # the candidates, nearest the given direction first, makes.
+    rng = np.random.default_rng(3)
+    t = rng.uniform(0, 200, 400)
+    rows = np.round(40 + t * math.sin(0.31) + rng.normal(0, 0.6, t.size))
+    cols = np.round(10 + t * math.cos(0.31) + rng.normal(0, 0.6, t.size))
+
+    def one_at_a_time(direction, span=3.0, step=0.1):
+        best, best_score = direction, -1.0
+        offsets = np.arange(-span, span + step / 2, step)
+        for offset in offsets[np.argsort(np.abs(offsets), kind="stable")]:
+            a = direction + math.radians(offset)
+            rho = rows * math.cos(a) - cols * math.sin(a)
+            rho = rho - rho.min()
+            low = np.floor(rho).astype(np.int64)
+            share = rho - low
+            counts = (np.bincount(low, weights=1.0 - share, minlength=low.max() + 2)
+                      + np.bincount(low + 1, weights=share, minlength=low.max() + 2))
+            score = float((counts * counts).sum())
+            if score > best_score * (1.0 + 1e-9):
+                best, best_score = a, score
+        return float(np.mod(best, np.pi))
+
+    for direction in (0.29, 0.31, 0.335, 1.2):
+        assert refine_direction(rows, cols, direction) == pytest.approx(one_at_a_time(direction),
+                                                                        abs=1e-12)
+
+
+def test_side_counts_are_sorted_by_piece_label_and_side():
+    obstacle, _ = corridor_with_doors()
+    lines = wall_lines(obstacle, RES)
+    rng = np.random.default_rng(0)
+    labels = np.where(obstacle, -1, rng.integers(0, 7, obstacle.shape)).astype(np.int32)
+    counts = side_counts(labels, lines, round(1.0 / RES), kinds=(0, 1))
+    assert counts.shape[1] == 4 and counts.shape[0] > 0
+    keys = counts[:, :3]
+    order = np.lexsort(keys.T[::-1])
+    assert np.array_equal(order, np.arange(len(keys)))
+    assert len(np.unique(keys, axis=0)) == len(keys)
+    assert set(np.unique(counts[:, 2]).tolist()) <= {0, 1} and (counts[:, 3] > 0).all()

@@ -1455,6 +1455,50 @@ def gaussian_smooth(values, sigma, truncate, cval):
     return _smooth_rows(_smooth_columns(values, weights, float(cval)), weights, float(cval))
 
 
+def _edge_padded(values, radius, axis):
+    # The array with its first and last rows (axis 0) or columns (axis 1) repeated ``radius``
+    # times: what scipy.ndimage's mode "nearest" reads beyond the edge.
+    widths = [(0, 0), (0, 0)]
+    widths[axis] = (radius, radius)
+    return np.pad(values, widths, mode="edge")
+
+
+def gaussian_smooth_nearest(values, sigma, truncate=4.0):
+    """``scipy.ndimage.gaussian_filter(values, sigma, mode="nearest", truncate=truncate)`` of a
+    float32 image, as float32.
+
+    As scipy.ndimage does: each axis in turn (rows of the first pass rounded to
+    float32 before the second), sums in float64 in its order, the edge values
+    repeated beyond the edge.
+    """
+    weights = gaussian_weights(sigma, truncate)
+    radius = (weights.shape[0] - 1) // 2
+    values = np.asarray(values, dtype=np.float32)
+    height, width = values.shape
+    padded = _edge_padded(values, radius, 0).astype(np.float64)
+    columns = _smooth_columns(padded, weights, 0.0)[radius:radius + height].astype(np.float32)
+    padded = _edge_padded(columns, radius, 1).astype(np.float64)
+    return _smooth_rows(padded, weights, 0.0)[:, radius:radius + width].astype(np.float32)
+
+
+def sobel_nearest(values, axis):
+    """``scipy.ndimage.sobel(values, axis, mode="nearest")`` of a float32 image, as float32: the
+    difference of the two neighbours along ``axis``, then the 1-2-1 smoothing across it."""
+    values = np.asarray(values, dtype=np.float32)
+    padded = _edge_padded(values, 1, axis).astype(np.float64)
+    if axis == 0:
+        difference = (padded[2:] - padded[:-2]).astype(np.float32)
+    else:
+        difference = (padded[:, 2:] - padded[:, :-2]).astype(np.float32)
+    across = 1 - axis
+    padded = _edge_padded(difference, 1, across).astype(np.float64)
+    if across == 0:
+        smoothed = padded[1:-1] * 2.0 + (padded[:-2] + padded[2:])
+    else:
+        smoothed = padded[:, 1:-1] * 2.0 + (padded[:, :-2] + padded[:, 2:])
+    return smoothed.astype(np.float32)
+
+
 @njit(cache=True, nogil=True)
 def monotone_chain(xs, ys):
     """Indices of the convex hull's corners of points sorted by (x, y), counter-clockwise.
