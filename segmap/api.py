@@ -15,7 +15,9 @@ from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, 
 from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
+from . import stems as stem_shapes  # its CORRIDOR, read when used (the sweeps set it)
 from .stems import narrow_stems
+from .walls import WallLinesNear
 from .regions import (Partition, basin_image, build_regions, fill_free_space, keep_regions_whole,
                       label_adjacency, merge_small_regions, recount_cells,
                       refill_free_space)
@@ -143,12 +145,16 @@ def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance,
     return basin_labels
 
 
-def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None):
+def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None, walls=None):
     """The basins grouped into regions: fusion by saddle, then small regions merged.
 
     ``furniture``: the map's freestanding furniture
     (:func:`segmap.fusion.freestanding_furniture`), for the borders that it
     bounds; None where there is none, or to treat every border alike.
+    ``walls``: the map's walls (obstacles without clutter, at the map's
+    resolution), for the wall lines that tell a narrowing passage from a
+    doorway (:data:`segmap.fusion.NARROWINGS`); None judges every border by
+    the fusion ratio.
 
     Returns
     -------
@@ -157,7 +163,9 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
     by_furniture = furniture is not None and fusion.FURNITURE_PASSAGE is not None
-    adjacency = label_adjacency(basin_labels, distance, with_cells=by_furniture)
+    by_walls = (walls is not None and fusion.NARROWINGS and fusion.FURNITURE_PASSAGE is not None
+                and params.convex_fusion_below is not None)
+    adjacency = label_adjacency(basin_labels, distance, with_cells=by_furniture or by_walls)
     pairs, counts, saddles = adjacency[:3]
     if params.fusion_ratio is not None and n_basins > 1:
         widths = near_border_widths(basin_labels, distance, pairs,
@@ -170,8 +178,18 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
         passages = None
         if by_furniture:
             passages = furniture_passages(adjacency[3], saddles, furniture, grid.shape[1])
+        narrowing = None
+        if by_walls:
+            lines = WallLinesNear(walls, basin_labels, grid.resolution)
+
+            def narrowing(a, b, cell):
+                return convexity.continues(a, b, stem_shapes.CORRIDOR) and not lines.between(
+                    convexity.members(a), convexity.members(b), cell)
+
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
-                       passages, fusion.FURNITURE_PASSAGE)
+                       passages, fusion.FURNITURE_PASSAGE,
+                       saddle_cells=adjacency[3] if len(adjacency) > 3 else None,
+                       narrowing=narrowing)
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
@@ -238,7 +256,8 @@ def segment(grid, params=None):
         furniture = freestanding_furniture(working.map_obstacle, grid.resolution,
                                            params.furniture_max_area,
                                            working.outside if params.unknown == "free" else None)
-    partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
+    partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture,
+                             working.map_obstacle)
     lap("merge")
 
     if params.stem_ratio is not None and mean_shift.n_basins > 1:
@@ -262,7 +281,8 @@ def segment(grid, params=None):
                                              distance, params.fill)
             del covered
             lap("fill")
-            partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture)
+            partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture,
+                             working.map_obstacle)
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)

@@ -47,6 +47,21 @@ border is a passage between furniture and the rest of the room, not a door,
 and it is fused from :data:`FURNITURE_PASSAGE` up, without the convexity
 test: a desk that nearly cuts a room in two, or the aisles of an open-plan
 office, no longer split the room.
+
+A corridor narrows without a doorway. A scanned corridor is seldom as even
+as a drawn one (cupboards and pillars along a wall, a stretch of narrower
+building), and where it narrows by a fifth or more its pieces score below the
+fusion ratio. A doorway has jambs: a wall line that stops at the opening and
+goes on across it (:mod:`segmap.walls`). So two parts that are each a
+corridor (as elongated as a stem must be, :data:`segmap.stems.CORRIDOR`),
+that stay convex when fused (the convexity test's own measure), and between
+which no wall line runs near the border's saddle
+(:class:`segmap.walls.WallLinesNear`) fuse from :data:`FURNITURE_PASSAGE` up,
+the share from which a border that is no doorway fuses. On the shared
+benchmark half every such border below the fusion ratio has a wall line
+across it (without the wall test two rooms off lab_intel's ring corridor
+join it: plain precision 96.4 -> 96.0, MCC 0.75 -> 0.72), so the benchmark
+figures do not change; on real deployments the pieces of corridors join.
 """
 
 import functools
@@ -69,14 +84,20 @@ SURE_FUSION = 0.87
 #: point's diameter (twice its largest distance to an obstacle): a square room is about 1, a
 #: 2 x 1 room 2, a corridor piece 5 m long and 1.5 m wide 3.3.
 ROOM_LIKE = 2.0
-#: A border whose saddle a freestanding piece of furniture bounds is fused when its score is at
-#: least this: the passage between the furniture and the room's other side is at least this
-#: share of the room's width there (a doorway is much narrower than the rooms it joins).
+#: A border that is no doorway is fused when its score is at least this: one whose saddle a
+#: freestanding piece of furniture bounds (the passage between the furniture and the room's
+#: other side is at least this share of the room's width there; a doorway is much narrower than
+#: the rooms it joins), or one where a passage narrows (:data:`NARROWINGS`).
 FURNITURE_PASSAGE = 0.7
 #: A compact part that has another border about as wide as the one being judged leads on: it is
 #: a piece of a passage, not a room, and the convexity test does not keep it apart. False
 #: judges every compact part a room (the rule before; for the ablation).
 PASSAGES_LEAD_ON = True
+#: A corridor that narrows is no doorway: two parts that are each a corridor (as elongated as a
+#: stem must be, :data:`segmap.stems.CORRIDOR`), whose fused region stays convex, and between
+#: which no wall line runs near the border's saddle fuse from :data:`FURNITURE_PASSAGE` up.
+#: False keeps them to the fusion ratio (for the ablation).
+NARROWINGS = True
 
 
 class ConvexityTest:
@@ -115,6 +136,22 @@ class ConvexityTest:
                                     n_basins)[1:]
         self._members = {}
         self._shape = {}  # region -> (cells, widest distance, hull corners or None)
+
+    def members(self, region):
+        """The basins region ``region`` (a root) is made of."""
+        return self._members.get(region, [region])
+
+    def continues(self, a, b, min_elongation):
+        """Do regions ``a`` and ``b`` (roots) look like two pieces of one corridor: each at least
+        ``min_elongation`` times as long as it is wide (:func:`segmap.geometry.elongation`), and
+        their fused region no less convex than the less convex of them by more than the allowed
+        loss?"""
+        shape_a, shape_b = self._measure(a), self._measure(b)
+        if min(elongation(shape_a[0], shape_a[1]), elongation(shape_b[0], shape_b[1])) < min_elongation:
+            return False
+        fused = _solidity(_stack(shape_a[2], shape_b[2]), shape_a[0] + shape_b[0])
+        return fused >= min(_solidity(shape_a[2], shape_a[0]),
+                            _solidity(shape_b[2], shape_b[0])) - self.max_loss
 
     def allows(self, a, b, score, leads_on=None):
         """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?
@@ -187,7 +224,7 @@ def _stack(a, b):
 
 
 def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None, furniture=None,
-                   furniture_ratio=FURNITURE_PASSAGE):
+                   furniture_ratio=FURNITURE_PASSAGE, saddle_cells=None, narrowing=None):
     """Fuse regions of ``partition`` (in place) while saddle / wider side >= ``ratio``.
 
     Parameters
@@ -210,6 +247,13 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         without the convexity test. A fused border is such a border when the
         one of its parts with the larger saddle is (either, on a tie).
     furniture_ratio : float
+    saddle_cells : ndarray of int64, shape (len(pairs),), optional
+        Where each border's saddle is (flat index); a fused border's is that
+        of the part with the larger saddle. Needed with ``narrowing``.
+    narrowing : callable, optional
+        ``narrowing(a, b, cell)``: whether regions ``a`` and ``b`` (roots)
+        are pieces of one passage that narrows at their border's saddle
+        ``cell`` (no doorway); such a pair fuses from ``furniture_ratio`` up.
 
     Returns
     -------
@@ -228,23 +272,24 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
     joined and refused borders are queued again.
     """
     roots = partition.roots()
+    floor = ratio if furniture is None and narrowing is None else min(ratio, furniture_ratio)
     if furniture is None:
         furniture = np.zeros(len(pairs), dtype=bool)
-        floor = ratio
-    else:
-        floor = min(ratio, furniture_ratio)
-    table = {}  # slot -> {other slot: [saddle, width on this side, width on the other, furniture]}
-    for (a, b), saddle, (wa, wb), passage in zip(roots[pairs].tolist() if len(pairs) else [],
-                                                 saddles.tolist(), side_peaks.tolist(),
-                                                 furniture.tolist()):
+    if saddle_cells is None:
+        saddle_cells = np.full(len(pairs), -1, dtype=np.int64)
+    # slot -> {other slot: [saddle, width on this side, width on the other, furniture, cell]}
+    table = {}
+    for (a, b), saddle, (wa, wb), passage, cell in zip(
+            roots[pairs].tolist() if len(pairs) else [], saddles.tolist(), side_peaks.tolist(),
+            furniture.tolist(), saddle_cells.tolist()):
         if a != b:
-            _join_edge(table, a, b, [saddle, wa, wb, passage])
+            _join_edge(table, a, b, [saddle, wa, wb, passage, cell])
     name = {slot: slot for slot in table}  # slot -> the region's root basin
     live = {}  # (slot, slot) -> the count of the border's one valid queue entry
     count = itertools.count()
 
     def entry(sa, sb):
-        saddle, wa, wb, _ = table[sa][sb]
+        saddle, wa, wb, _, _ = table[sa][sb]
         key = (sa, sb) if sa < sb else (sb, sa)
         live[key] = stamp = next(count)
         a, b = name[sa], name[sb]
@@ -266,7 +311,8 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         if table[key[0]][key[1]][3] and score >= furniture_ratio:
             allowed = True
         elif score < ratio:
-            allowed = False
+            allowed = (narrowing is not None and score >= furniture_ratio
+                       and narrowing(lo, hi, table[key[0]][key[1]][4]))
         elif convexity is None:
             allowed = True
         else:
@@ -287,12 +333,12 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         del name[small]
         del table[big][small]
         again = set()
-        for other, (saddle, w_small, w_other, passage) in table.pop(small).items():
+        for other, (saddle, w_small, w_other, passage, cell) in table.pop(small).items():
             if other == big:
                 continue
             del table[other][small]
             live.pop((small, other) if small < other else (other, small), None)
-            _join_edge(table, big, other, [saddle, w_small, w_other, passage])
+            _join_edge(table, big, other, [saddle, w_small, w_other, passage, cell])
             again.add(other)
         # Refused borders of either part are tried again, now that a side has grown.
         for slot in (small, big):
@@ -317,17 +363,21 @@ def _leads_on(table, slots, part, ratio):
 
 
 def _join_edge(edges, a, b, values):
-    """Add border values (saddle, a-side width, b-side width, furniture passage) to the edge a-b,
-    keeping the maxima, and the furniture flag of the border with the larger saddle."""
+    """Add border values (saddle, a-side width, b-side width, furniture passage, saddle cell) to
+    the edge a-b, keeping the maxima, and the furniture flag and cell of the border with the
+    larger saddle (on a tie: either flag, the lower cell)."""
     edges.setdefault(a, {})
     edges.setdefault(b, {})
     old = edges[a].get(b)
     if old is not None:
-        passage = (old[3] if old[0] > values[0] else values[3] if values[0] > old[0]
-                   else old[3] or values[3])
-        values = [max(old[0], values[0]), max(old[1], values[1]), max(old[2], values[2]), passage]
+        if old[0] != values[0]:
+            passage, cell = (old[3], old[4]) if old[0] > values[0] else (values[3], values[4])
+        else:
+            passage, cell = old[3] or values[3], min(old[4], values[4])
+        values = [max(old[0], values[0]), max(old[1], values[1]), max(old[2], values[2]), passage,
+                  cell]
     edges[a][b] = values
-    edges[b][a] = [values[0], values[2], values[1], values[3]]
+    edges[b][a] = [values[0], values[2], values[1], values[3], values[4]]
 
 
 def freestanding_furniture(obstacle, resolution, max_area, outside=None):

@@ -51,6 +51,12 @@ wherever a partition is aligned with nothing); moving borders onto the
 lines straightens them but costs MCC on other maps. They are
 kept here as the measured baseline for a cue that would need to decide
 where borders lie, not only whether two regions fuse.
+
+The cue does serve the other way round: where no wall line runs between two
+pieces of a passage near their border, the border is no doorway, however
+much the passage narrows there. :class:`WallLinesNear` asks that of the
+lines in a window around the border's saddle, for
+:data:`segmap.fusion.NARROWINGS`.
 """
 
 import math
@@ -686,3 +692,62 @@ class WallTest:
             self.inner.fused(keep, gone)
 
 
+
+class WallLinesNear:
+    """Whether a wall line runs between two regions near a cell of their border.
+
+    The wall lines are found in a window around the cell (a border's saddle)
+    only: as far from it as a line reaches across an opening (``max_opening``)
+    plus a wall segment's shortest length and ``reach``, so a door's jambs and
+    the walls they continue are inside it. A map with few such questions pays
+    for a few small windows rather than for its whole area; each window's
+    lines are kept for the next question about the same cell.
+
+    Parameters
+    ----------
+    obstacle : ndarray of bool, shape (H, W)
+        Walls at the map's resolution, clutter left out.
+    basin_labels : ndarray of int32, shape (H, W)
+        Basin of each cell, -1 for none.
+    resolution : float
+        Metres per cell.
+    params : WallParams, optional
+    reach : float
+        How far (metres) to either side of a piece of a line (an opening or
+        an extension) the regions' cells count (:func:`side_counts`).
+    """
+
+    def __init__(self, obstacle, basin_labels, resolution, params=None, reach=1.0):
+        self.obstacle, self.basin_labels = obstacle, basin_labels
+        self.n_basins = int(basin_labels.max()) + 1 if basin_labels.size else 0
+        self.resolution = resolution
+        self.params = params or WallParams()
+        self.reach_cells = int(round(reach / resolution))
+        self.radius = int(math.ceil((self.params.max_opening + self.params.min_length + reach)
+                                    / resolution))
+        self._lines = {}
+
+    def between(self, basins_a, basins_b, cell):
+        """True where a piece of a line near ``cell`` (flat index) has cells of the region made of
+        ``basins_a`` on one side and of the one made of ``basins_b`` on the other
+        (:meth:`LineSides.separation` above 0)."""
+        row, col = divmod(int(cell), self.obstacle.shape[1])
+        window = (slice(max(row - self.radius, 0), row + self.radius + 1),
+                  slice(max(col - self.radius, 0), col + self.radius + 1))
+        lines = self._lines.get(cell)
+        if lines is None:
+            lines = self._lines[cell] = wall_lines(self.obstacle[window], self.resolution,
+                                                   self.params)
+        if lines.pieces.shape[0] == 0:
+            return False
+        basins_a = np.asarray(basins_a, dtype=np.int64)
+        basins_b = np.asarray(basins_b, dtype=np.int64)
+        # basin + 1 -> 0, 1 or none; a basin may hold no cell of the labels.
+        size = max(self.n_basins, int(basins_a.max(initial=-1)) + 1,
+                   int(basins_b.max(initial=-1)) + 1) + 1
+        side = np.full(size, -1, dtype=np.int32)
+        side[basins_a + 1] = 0
+        side[basins_b + 1] = 1
+        labels = side[self.basin_labels[window] + 1]
+        counts = side_counts(labels, lines, self.reach_cells, kinds=(0, 1))
+        return LineSides(counts, 2).separation(0, 1) > 0

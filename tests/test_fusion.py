@@ -120,6 +120,80 @@ def test_fuse_by_saddle_skips_a_refused_pair():
     assert plain.find(1) == plain.find(0)
 
 
+def test_two_pieces_of_a_straight_corridor_continue_but_a_side_room_or_a_bend_do_not():
+    # Basins drawn with a frame of no basin around them, so that their widths are their own.
+    def framed(shape):
+        return np.full((shape[0] + 2, shape[1] + 2), -1, dtype=np.int32)
+
+    straight = framed((20, 200))
+    straight[1:21, 1:101], straight[2:20, 101:201] = 0, 1    # a corridor that narrows
+    assert _test_on(straight).continues(0, 1, 3.0)
+    side = framed((100, 200))
+    side[81:101, 1:201] = 0                                   # a corridor, 20 cells wide
+    side[1:81, 91:111] = 1                                    # a passage off it at a right angle
+    assert not _test_on(side).continues(0, 1, 3.0)
+    room = framed((60, 200))
+    room[41:61, 1:201] = 0
+    room[1:41, 81:121] = 1                                    # a square room off the corridor
+    assert not _test_on(room).continues(0, 1, 3.0)
+    # After a fusion the region is judged with all its basins.
+    pieces = framed((20, 300))
+    pieces[1:21, 1:101], pieces[1:21, 101:201], pieces[2:20, 201:301] = 0, 1, 2
+    convexity = _test_on(pieces)
+    convexity.fused(0, 1)
+    assert sorted(convexity.members(0)) == [0, 1] and convexity.members(2) == [2]
+    assert convexity.continues(0, 2, 3.0)
+    # The narrow piece is 5.6 times as long as it is wide: no corridor by a stricter measure.
+    assert not convexity.continues(0, 2, 7.0)
+
+
+@pytest.mark.parametrize("narrows, saddle, fused", [(True, 0.75, True), (False, 0.75, False),
+                                                     (True, 0.65, False)])
+def test_a_narrowing_passage_fuses_from_the_share_of_a_border_that_is_no_doorway(narrows, saddle,
+                                                                               fused):
+    # A border below the fusion ratio fuses where the narrowing test says the two parts are
+    # one passage, from the furniture ratio (0.7) up, and asks the test with the border's cell.
+    pairs, widths = np.array([[0, 1]]), np.array([[1.0, 1.0]])
+    asked = []
+
+    def narrowing(a, b, cell):
+        asked.append((a, b, cell))
+        return narrows
+
+    partition = Partition(2)
+    fuse_by_saddle(partition, pairs, np.array([saddle]), widths, 0.8, None, None, 0.7,
+                   saddle_cells=np.array([1234]), narrowing=narrowing)
+    assert (partition.find(0) == partition.find(1)) == fused
+    assert asked == ([(0, 1, 1234)] if saddle >= 0.7 else [])
+
+
+def test_a_fused_border_keeps_the_cell_of_its_widest_part():
+    # Basins 1 and 2 fuse first (a sure border); their two borders with basin 0 become one,
+    # whose saddle and cell are those of the wider of the two.
+    pairs = np.array([[0, 1], [0, 2], [1, 2]])
+    saddles = np.array([0.72, 0.75, 1.0])
+    widths = np.ones((3, 2))
+    asked = []
+
+    def narrowing(a, b, cell):
+        asked.append(cell)
+        return False
+
+    fuse_by_saddle(Partition(3), pairs, saddles, widths, 0.8, None, None, 0.7,
+                   saddle_cells=np.array([10, 20, 30]), narrowing=narrowing)
+    assert asked == [20]
+
+
+def test_narrowing_passages_join_the_corridor_of_giraff_uma_236(monkeypatch):
+    # Its long corridor narrows where cupboards and pillars stand along a wall, with no wall
+    # line across it: measured 11 regions with the rule, 12 without.
+    path = shared_path("datasets", "real_maps", "giraff_UMA_236", "UMA_236.yaml")
+    grid = load_map(path)
+    with_rule = segment(grid, Params()).n_regions
+    monkeypatch.setattr(fusion, "NARROWINGS", False)
+    assert with_rule < segment(grid, Params()).n_regions
+
+
 @pytest.mark.parametrize("onward_saddle, fused", [(DOUBTFUL, True), (0.3, False)])
 def test_a_compact_piece_that_leads_on_is_a_passage_not_a_room(onward_saddle, fused):
     # A compact piece beside a corridor, with a third part beyond it: where the piece's

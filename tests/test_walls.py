@@ -13,8 +13,8 @@ import pytest
 from segmap.errors import SegmapError
 from segmap.fusion import fuse_by_saddle
 from segmap.regions import Partition
-from segmap.walls import (LineSides, WallParams, WallTest, border_wall_cells, near_openings,
-                          refine_direction, side_counts, snap_borders, wall_lines)
+from segmap.walls import (LineSides, WallLinesNear, WallParams, WallTest, border_wall_cells,
+                          near_openings, refine_direction, side_counts, snap_borders, wall_lines)
 
 RES = 0.05
 
@@ -284,6 +284,46 @@ def test_wall_test_leaves_high_scores_and_unseparated_pairs_to_the_inner_decisio
     assert inner.asked[-1] == (0, 1)
     test.fused(0, 2)
     assert inner.joined == [(0, 2)]
+
+
+def test_wall_lines_near_a_saddle_tell_a_door_from_a_cut_across_the_corridor():
+    # The same question as the separation test, asked of the lines found in a window around
+    # one cell of each border: the door of the first room, and a cut across the corridor
+    # between two rooms' walls (a cut in line with one is on that wall's extension).
+    obstacle, doors = corridor_with_doors()
+    labels = np.full(obstacle.shape, -1, dtype=np.int32)
+    corridor = cells_of((6.15, 1.15, 8.85, 16.85), obstacle.shape) & ~obstacle
+    labels[corridor] = 0
+    labels[corridor & cells_of((0.0, 11.0, 20.0, 20.0), obstacle.shape)] = 1
+    labels[cells_of((1.15, 1.15, 6.0, 5.0), obstacle.shape) & ~obstacle] = 2
+    labels[cells_of(doors[0], obstacle.shape) & ~obstacle] = 2
+    near = WallLinesNear(obstacle, labels, RES)
+    width = obstacle.shape[1]
+    door = round(6.1 / RES) * width + round(2.95 / RES)
+    middle = round(7.5 / RES) * width + round(11.0 / RES)
+    in_line = round(7.5 / RES) * width + round(9.0 / RES)
+    assert near.between([0], [2], door)
+    assert not near.between([0], [1], middle)
+    # Regions are sets of basins: the room with the corridor's left half, against the right half.
+    assert not near.between([0, 2], [1], middle)
+    split_in_line = labels.copy()
+    split_in_line[corridor] = 0
+    split_in_line[corridor & cells_of((0.0, 9.15, 20.0, 20.0), obstacle.shape)] = 1
+    assert WallLinesNear(obstacle, split_in_line, RES).between([0], [1], in_line)
+    assert near.radius == math.ceil((3.0 + 0.5 + 1.0) / RES)
+
+
+def test_wall_lines_near_a_cell_at_the_map_edge_and_in_open_space():
+    # A window cut by the map's edge, and one with no wall in it at all.
+    obstacle = np.zeros((300, 300), dtype=bool)
+    obstacle[:, :3] = True
+    labels = np.zeros(obstacle.shape, dtype=np.int32)
+    labels[:, 150:] = 1
+    near = WallLinesNear(obstacle, labels, RES)
+    assert not near.between([0], [1], 5 * 300 + 4)
+    assert not near.between([0], [1], 150 * 300 + 150)
+    # A region may be made of basins that hold no cell of the labels any more.
+    assert not near.between([0, 7], [1, 9], 150 * 300 + 150)
 
 
 def test_refine_direction_scores_every_candidate_as_one_at_a_time_would():

@@ -35,6 +35,9 @@ VARIANTS = [
      {"fusion.PASSAGES_LEAD_ON": False}),
     ("furniture passages judged as doors (no freestanding-furniture rule)",
      {"fusion.FURNITURE_PASSAGE": None}),
+    ("corridors that narrow judged by the fusion ratio alone (no narrowing rule; changes real "
+     "maps, not the benchmark)",
+     {"fusion.NARROWINGS": False}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),

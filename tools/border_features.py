@@ -16,7 +16,9 @@ from its queue is recorded with
 * ``sep_open``, ``sep_ext``: how cleanly a piece of a wall line puts the two
   regions on its two sides (:meth:`segmap.walls.LineSides.separation`, within
   1 m of the piece), over openings only and over openings and extensions,
-* ``baseline``: what today's decision says (fuse or not),
+* ``baseline``: what today's decision says (fuse or not) by the fusion ratio and the
+  convexity test; the narrowing-passage rule (:data:`segmap.fusion.NARROWINGS`), which
+  decides no border of the benchmark, is left out,
 * ``truth``: 1 if the two regions lie mostly in different ground-truth rooms
   (a true room boundary), 0 if in the same room.
 
@@ -138,6 +140,12 @@ class Recorder:
             row["truth"] = float(ra.max() > 0 and rb.max() > 0 and ra.argmax() != rb.argmax())
             row["purity"] = min(ra.max() / max(ra.sum(), 1), rb.max() / max(rb.sum(), 1))
         return row
+
+    def members(self, region):
+        return self.inner.members(region)
+
+    def continues(self, a, b):
+        return self.inner.continues(a, b)
 
     def allows(self, a, b, score, leads_on=None):
         row = self.features(a, b, score, leads_on)
