@@ -7,7 +7,7 @@ import numpy as np
 
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
 from .grid import FREE, OCCUPIED, OccupancyGrid
-from .kernels.labels import count_labels, distance_to_false, lookup
+from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
 from .furniture import label_furniture
 from . import fusion
 from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
@@ -18,8 +18,8 @@ from .params import Params
 from . import stems as stem_shapes  # its CORRIDOR, read when used (the sweeps set it)
 from .stems import narrow_stems
 from .walls import WallLinesNear
-from .regions import (Partition, basin_image, build_regions, fill_free_space, keep_regions_whole,
-                      label_adjacency, merge_small_regions, recount_cells,
+from .regions import (Partition, basin_image, build_regions, drop_scan_leaks, fill_free_space,
+                      keep_regions_whole, label_adjacency, merge_small_regions, recount_cells,
                       refill_free_space)
 
 
@@ -300,6 +300,12 @@ def segment(grid, params=None):
         del distance
         distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     del open_space, passable
+    if params.sliver_width is not None:
+        # Scan leaks are judged by every obstacle, unknown specks and clutter included: the
+        # unknown cells between a fan's rays are small enough to count as clutter.
+        free, near = free_and_near_counts(basin_labels, mean_shift.n_basins, distance_m,
+                                          params.sliver_width / 2)
+        drop_scan_leaks(partition, free, near)
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")

@@ -5,6 +5,16 @@ every map cell inside them. With ``fill`` the remaining free cells take the
 label of the basin whose wave reaches it first through free space, widest space first. Basins
 are then grouped into regions: small ones join the neighbour they share the
 longest border with, and isolated specks are dropped.
+
+A region most of whose cells lie within half the narrowest passage
+(``sliver_width``) of a wall or of unknown space is no place either: it is
+made of scan leaks, the laser rays that a window or a glass wall lets out of
+the building, each a line of free cells with unknown space on both sides,
+which the sliver rule leaves out one by one but not where many of them
+overlap. Such a region belongs to no region (:func:`drop_scan_leaks`). On the
+shared benchmark half no region comes near it (at most 0.22 of a region's
+cells lie so near a wall); on the real deployments the regions it drops are
+the fans of rays outside the building.
 """
 
 import heapq
@@ -15,6 +25,12 @@ import numpy as np
 from .kernels.fill import clearance_fill, clearance_refill
 from .kernels.labels import (border_saddles, count_labels, label_maxima,
                              largest_piece_of_each_label, lookup, nearest_cells, upsample_labels)
+
+#: A region is a scan leak when more than this share of its cells lie within half the narrowest
+#: passage of a wall or unknown space: most of them, so a room, a corridor or a closet (a
+#: 1 x 2 m closet has about 0.3 of its cells so near its walls) never is. None keeps every
+#: region (for the ablation).
+LEAK_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -266,6 +282,36 @@ def merge_small_regions(partition, cell_counts, pairs, counts, min_cells):
         if size[into] < min_cells:
             heapq.heappush(heap, (float(size[into]), into))
     return partition
+
+
+def drop_scan_leaks(partition, cell_counts, near_counts, share=None):
+    """Drop the regions of ``partition`` (in place) most of whose cells lie near an obstacle.
+
+    Parameters
+    ----------
+    partition : Partition
+    cell_counts, near_counts : ndarray, shape (n_basins,)
+        Free cells of each basin, and those of them within half the narrowest
+        passage of an obstacle or of unknown space.
+    share : float, optional
+        :data:`LEAK_SHARE` by default; None drops nothing.
+
+    Returns
+    -------
+    int
+        Regions dropped.
+    """
+    share = LEAK_SHARE if share is None else share
+    if share is None or cell_counts.size == 0:
+        return 0
+    roots = partition.roots()
+    n = roots.shape[0]
+    cells = np.bincount(roots, weights=cell_counts, minlength=n)
+    near = np.bincount(roots, weights=near_counts, minlength=n)
+    leaks = (cells > 0) & (near > share * cells) & ~partition.dropped
+    leaks[roots != np.arange(n)] = False
+    partition.dropped |= leaks
+    return int(leaks.sum())
 
 
 def build_regions(grid, working, mean_shift, basin_labels, partition, distance_m):

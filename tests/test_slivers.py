@@ -5,13 +5,14 @@ import pytest
 from scipy import ndimage
 
 from segmap import evaluation as ev
+from segmap import regions
 from segmap.api import segment
 from segmap.geometry import opening, thin_parts
-from segmap.grid import FREE, OCCUPIED, OccupancyGrid
+from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from segmap.io import load_map
 from segmap.kernels.labels import distance_to_false
 from segmap.params import Params
-from segmap.regions import Partition, merge_small_regions
+from segmap.regions import Partition, drop_scan_leaks, merge_small_regions
 
 from conftest import shared_path
 
@@ -127,3 +128,64 @@ def test_within_is_a_dilation_by_a_disc(radius):
     targets = rng.random((120, 150)) < 0.01
     expected = ndimage.distance_transform_edt(~targets) <= radius
     assert np.array_equal(within(targets, radius), expected)
+
+
+def room_with_a_fan_of_rays(n_rays=60, half_angle=9.0, length=200):
+    """A 6 x 6 m room (0.05 m cells) on an unknown canvas, with a 1 m window in its east wall
+    and the laser rays a scan lets out through it: one-cell lines of free cells from the room's
+    middle, overlapping near the window and apart farther out, each ending on a scanned point."""
+    cells = np.full((300, 400), UNKNOWN, dtype=np.uint8)
+    cells[90:210, 40:160] = FREE
+    cells[87:90, 37:163] = OCCUPIED
+    cells[210:213, 37:163] = OCCUPIED
+    cells[87:213, 37:40] = OCCUPIED
+    cells[87:213, 160:163] = OCCUPIED
+    cells[140:160, 160:163] = FREE
+    for angle in np.radians(np.linspace(-half_angle, half_angle, n_rays)):
+        steps = np.arange(0, 60 + length, 0.5)
+        rows = np.round(150 + steps * np.sin(angle)).astype(int)
+        cols = np.round(100 + steps * np.cos(angle)).astype(int)
+        inside = (rows >= 0) & (rows < 300) & (cols >= 163) & (cols < 400)
+        cells[rows[inside], cols[inside]] = FREE
+        cells[rows[inside][-1], cols[inside][-1]] = OCCUPIED
+    return OccupancyGrid(cells=cells, resolution=0.05, origin=(0.0, 0.0, 0.0))
+
+
+def test_regions_made_of_rays_through_a_window_belong_to_no_region(monkeypatch):
+    grid = room_with_a_fan_of_rays()
+    with_rule = segment(grid, Params())
+    monkeypatch.setattr(regions, "LEAK_SHARE", None)
+    without = segment(grid, Params())
+    labels, labels_without = with_rule.labels_in_image_frame(), without.labels_in_image_frame()
+    beyond = np.zeros(grid.shape, dtype=bool)
+    beyond[:, 163:] = True
+    # measured: 4 regions without the rule (the room, the solid wedge at the window and two
+    # regions of rays apart), 2 with it; the room is the same
+    assert with_rule.n_regions < without.n_regions
+    assert (labels[beyond] > 0).sum() < (labels_without[beyond] > 0).sum()
+    room = ~beyond
+    assert np.array_equal(labels[room] > 0, labels_without[room] > 0)
+    kept = np.unique(labels[labels > 0])
+    for region in kept:
+        cells = labels == region
+        free = cells & (grid.cells == FREE)
+        near = free & (distance_to_false(np.ascontiguousarray(grid.cells == FREE)) * 0.05 <= 0.1)
+        assert near.sum() <= 0.5 * free.sum()
+    # Without slivers there is no narrowest passage to judge by: every region stays.
+    monkeypatch.setattr(regions, "LEAK_SHARE", 0.5)
+    assert segment(grid, NO_SLIVERS).n_regions >= without.n_regions
+
+
+def test_drop_scan_leaks_judges_each_region_whole():
+    # Basins 0 and 1 form one region, half of it near an obstacle in each basin's own way;
+    # basin 2 is a region of its own that lies mostly near one.
+    partition = Partition(3)
+    partition.union(0, 1)
+    cells = np.array([100.0, 100.0, 40.0])
+    near = np.array([90.0, 5.0, 30.0])     # region {0, 1}: 95 of 200; region {2}: 30 of 40
+    assert drop_scan_leaks(partition, cells, near) == 1
+    assert partition.dropped.tolist() == [False, False, True]
+    assert drop_scan_leaks(partition, cells, near) == 0  # a dropped region is not counted again
+    kept = Partition(3)
+    kept.union(0, 1)
+    assert drop_scan_leaks(kept, cells, near, share=0.8) == 0

@@ -1544,6 +1544,23 @@ def count_labels(labels, n_labels, where):
     return counts
 
 
+@njit(cache=True, nogil=True)
+def free_and_near_counts(labels, n_labels, distance, limit):
+    """Per label 0..n_labels-1, its cells with ``distance`` above 0 (free cells) and those of
+    them with ``distance`` at most ``limit`` (near an obstacle), without full-size masks."""
+    free = np.zeros(n_labels, dtype=np.int64)
+    near = np.zeros(n_labels, dtype=np.int64)
+    flat = labels.ravel()
+    values = distance.ravel()
+    for i in range(flat.shape[0]):
+        k = flat[i]
+        if 0 <= k < n_labels and values[i] > 0:
+            free[k] += 1
+            if values[i] <= limit:
+                near[k] += 1
+    return free, near
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def lookup(table, labels, fill):
     """``table[labels]``, and ``fill`` where a label is negative, without an index temporary.
