@@ -182,9 +182,13 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
         if by_walls:
             lines = WallLinesNear(walls, basin_labels, grid.resolution)
 
+            def regions_of(basins):
+                return np.array([-1 if basin < 0 else partition.find(basin)
+                                 for basin in basins.tolist()])
+
             def narrowing(a, b, cell):
                 return convexity.continues(a, b, stem_shapes.CORRIDOR) and not lines.between(
-                    convexity.members(a), convexity.members(b), cell)
+                    a, b, cell, regions_of)
 
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE,

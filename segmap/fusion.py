@@ -137,10 +137,6 @@ class ConvexityTest:
         self._members = {}
         self._shape = {}  # region -> (cells, widest distance, hull corners or None)
 
-    def members(self, region):
-        """The basins region ``region`` (a root) is made of."""
-        return self._members.get(region, [region])
-
     def continues(self, a, b, min_elongation):
         """Do regions ``a`` and ``b`` (roots) look like two pieces of one corridor: each at least
         ``min_elongation`` times as long as it is wide (:func:`segmap.geometry.elongation`), and

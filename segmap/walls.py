@@ -719,7 +719,6 @@ class WallLinesNear:
 
     def __init__(self, obstacle, basin_labels, resolution, params=None, reach=1.0):
         self.obstacle, self.basin_labels = obstacle, basin_labels
-        self.n_basins = int(basin_labels.max()) + 1 if basin_labels.size else 0
         self.resolution = resolution
         self.params = params or WallParams()
         self.reach_cells = int(round(reach / resolution))
@@ -727,10 +726,14 @@ class WallLinesNear:
                                     / resolution))
         self._lines = {}
 
-    def between(self, basins_a, basins_b, cell):
-        """True where a piece of a line near ``cell`` (flat index) has cells of the region made of
-        ``basins_a`` on one side and of the one made of ``basins_b`` on the other
-        (:meth:`LineSides.separation` above 0)."""
+    def between(self, a, b, cell, region_of=None):
+        """True where a piece of a line near ``cell`` (flat index) has cells of region ``a`` on one
+        side and of region ``b`` on the other (:meth:`LineSides.separation` above 0).
+
+        ``region_of`` maps an array of basins to their regions (the basins themselves when not
+        given); it is asked only about the basins in the window, so a question costs the
+        window, however many basins the two regions are made of.
+        """
         row, col = divmod(int(cell), self.obstacle.shape[1])
         window = (slice(max(row - self.radius, 0), row + self.radius + 1),
                   slice(max(col - self.radius, 0), col + self.radius + 1))
@@ -740,14 +743,11 @@ class WallLinesNear:
                                                    self.params)
         if lines.pieces.shape[0] == 0:
             return False
-        basins_a = np.asarray(basins_a, dtype=np.int64)
-        basins_b = np.asarray(basins_b, dtype=np.int64)
-        # basin + 1 -> 0, 1 or none; a basin may hold no cell of the labels.
-        size = max(self.n_basins, int(basins_a.max(initial=-1)) + 1,
-                   int(basins_b.max(initial=-1)) + 1) + 1
-        side = np.full(size, -1, dtype=np.int32)
-        side[basins_a + 1] = 0
-        side[basins_b + 1] = 1
-        labels = side[self.basin_labels[window] + 1]
+        near = self.basin_labels[window]
+        basins, index = np.unique(near, return_inverse=True)
+        regions = np.asarray(basins if region_of is None else region_of(basins))
+        side = np.where(regions == a, 0, np.where(regions == b, 1, -1)).astype(np.int32)
+        side[basins < 0] = -1
+        labels = side[index.reshape(near.shape)]
         counts = side_counts(labels, lines, self.reach_cells, kinds=(0, 1))
         return LineSides(counts, 2).separation(0, 1) > 0

@@ -141,7 +141,6 @@ def test_two_pieces_of_a_straight_corridor_continue_but_a_side_room_or_a_bend_do
     pieces[1:21, 1:101], pieces[1:21, 101:201], pieces[2:20, 201:301] = 0, 1, 2
     convexity = _test_on(pieces)
     convexity.fused(0, 1)
-    assert sorted(convexity.members(0)) == [0, 1] and convexity.members(2) == [2]
     assert convexity.continues(0, 2, 3.0)
     # The narrow piece is 5.6 times as long as it is wide: no corridor by a stricter measure.
     assert not convexity.continues(0, 2, 7.0)

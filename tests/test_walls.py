@@ -299,17 +299,23 @@ def test_wall_lines_near_a_saddle_tell_a_door_from_a_cut_across_the_corridor():
     labels[cells_of(doors[0], obstacle.shape) & ~obstacle] = 2
     near = WallLinesNear(obstacle, labels, RES)
     width = obstacle.shape[1]
+    joined = {0: 0, 1: 1, 2: 0}                     # after the room joined the left half
+
+    def region_of(basins):
+        return np.array([joined.get(basin, -1) for basin in basins.tolist()])
+
     door = round(6.1 / RES) * width + round(2.95 / RES)
     middle = round(7.5 / RES) * width + round(11.0 / RES)
     in_line = round(7.5 / RES) * width + round(9.0 / RES)
-    assert near.between([0], [2], door)
-    assert not near.between([0], [1], middle)
+    assert near.between(0, 2, door)
+    assert not near.between(0, 1, middle)
     # Regions are sets of basins: the room with the corridor's left half, against the right half.
-    assert not near.between([0, 2], [1], middle)
+    assert not near.between(0, 1, middle, region_of)
+    assert not near.between(0, 1, door, region_of)
     split_in_line = labels.copy()
     split_in_line[corridor] = 0
     split_in_line[corridor & cells_of((0.0, 9.15, 20.0, 20.0), obstacle.shape)] = 1
-    assert WallLinesNear(obstacle, split_in_line, RES).between([0], [1], in_line)
+    assert WallLinesNear(obstacle, split_in_line, RES).between(0, 1, in_line)
     assert near.radius == math.ceil((3.0 + 0.5 + 1.0) / RES)
 
 
@@ -320,10 +326,8 @@ def test_wall_lines_near_a_cell_at_the_map_edge_and_in_open_space():
     labels = np.zeros(obstacle.shape, dtype=np.int32)
     labels[:, 150:] = 1
     near = WallLinesNear(obstacle, labels, RES)
-    assert not near.between([0], [1], 5 * 300 + 4)
-    assert not near.between([0], [1], 150 * 300 + 150)
-    # A region may be made of basins that hold no cell of the labels any more.
-    assert not near.between([0, 7], [1, 9], 150 * 300 + 150)
+    assert not near.between(0, 1, 5 * 300 + 4)
+    assert not near.between(0, 1, 150 * 300 + 150)
 
 
 def test_refine_direction_scores_every_candidate_as_one_at_a_time_would():

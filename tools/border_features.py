@@ -141,9 +141,6 @@ class Recorder:
             row["purity"] = min(ra.max() / max(ra.sum(), 1), rb.max() / max(rb.sum(), 1))
         return row
 
-    def members(self, region):
-        return self.inner.members(region)
-
     def continues(self, a, b):
         return self.inner.continues(a, b)
 
