@@ -285,8 +285,8 @@ def segment(grid, params=None):
                                              distance, params.fill)
             del covered
             lap("fill")
-            partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture,
-                             working.map_obstacle)
+            partition = group_basins(grid, params, mean_shift, basin_labels, distance,
+                                     furniture, working.map_obstacle)
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)

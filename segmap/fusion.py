@@ -143,11 +143,9 @@ class ConvexityTest:
         their fused region no less convex than the less convex of them by more than the allowed
         loss?"""
         shape_a, shape_b = self._measure(a), self._measure(b)
-        if min(elongation(shape_a[0], shape_a[1]), elongation(shape_b[0], shape_b[1])) < min_elongation:
+        if min(elongation(*shape_a[:2]), elongation(*shape_b[:2])) < min_elongation:
             return False
-        fused = _solidity(_stack(shape_a[2], shape_b[2]), shape_a[0] + shape_b[0])
-        return fused >= min(_solidity(shape_a[2], shape_a[0]),
-                            _solidity(shape_b[2], shape_b[0])) - self.max_loss
+        return self._stays_convex(shape_a, shape_b)
 
     def allows(self, a, b, score, leads_on=None):
         """May regions ``a`` and ``b`` (roots) fuse across a border of ``score``?
@@ -164,6 +162,10 @@ class ConvexityTest:
         room_b = self._compact(shape_b) and not (leads_on is not None and leads_on(b))
         if not (room_a or room_b):
             return True
+        return self._stays_convex(shape_a, shape_b)
+
+    def _stays_convex(self, shape_a, shape_b):
+        # The fused region's solidity at most the allowed loss below the less convex part's.
         fused = _solidity(_stack(shape_a[2], shape_b[2]), shape_a[0] + shape_b[0])
         return fused >= min(_solidity(shape_a[2], shape_a[0]),
                             _solidity(shape_b[2], shape_b[0])) - self.max_loss
