@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
-from .grid import FREE, OCCUPIED, OccupancyGrid
+from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
 from .furniture import label_furniture
 from . import fusion
@@ -304,12 +304,17 @@ def segment(grid, params=None):
         del distance
         distance_m = distance_to_false(np.ascontiguousarray(passable)) * grid.resolution
     del open_space, passable
-    if params.sliver_width is not None:
-        # Scan leaks are judged by every obstacle, unknown specks and clutter included: the
-        # unknown cells between a fan's rays are small enough to count as clutter.
-        free, near = free_and_near_counts(basin_labels, mean_shift.n_basins, distance_m,
-                                          params.sliver_width / 2)
-        drop_scan_leaks(partition, free, near)
+    if params.sliver_width is not None and params.unknown == "occupied":
+        # A fan's rays have unknown space on both sides, however small its pieces between them
+        # (they count as clutter, not as walls); a room with furniture, scan speckle or salt
+        # noise in it has occupied cells near most of its free cells too, but not unknown ones.
+        unknown = grid.cells == UNKNOWN
+        if unknown.any():
+            free, near = free_and_near_counts(basin_labels, mean_shift.n_basins, distance_m > 0,
+                                              unknown,
+                                              params.sliver_width / 2 / grid.resolution)
+            del unknown
+            drop_scan_leaks(partition, free, near)
     labels, regions, region_of_basin = build_regions(grid, working, mean_shift, basin_labels,
                                                      partition, distance_m)
     lap("regions")

@@ -88,9 +88,9 @@ class Params:
         wall's stair steps, not furniture, and a room's cells within twice
         this of its doorway are left out of its outline, and obstacles closer
         together than this are judged as one when a short one could be clutter.
-        A region most of whose free cells lie within half this of an obstacle
-        or unknown space is a fan of scan rays, not a place, and belongs to no
-        region either (:data:`segmap.regions.LEAK_SHARE`).
+        With unknown cells as obstacles, a region most of whose free cells lie
+        within half this of unknown space is a fan of scan rays, not a place,
+        and belongs to no region either (:data:`segmap.regions.LEAK_SHARE`).
         ``None`` labels all free space that the fill reaches.
     fusion_ratio : float or None
         Fuse neighbouring regions while the widest point of their border is

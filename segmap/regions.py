@@ -6,15 +6,16 @@ label of the basin whose wave reaches it first through free space, widest space 
 are then grouped into regions: small ones join the neighbour they share the
 longest border with, and isolated specks are dropped.
 
-A region most of whose cells lie within half the narrowest passage
-(``sliver_width``) of a wall or of unknown space is no place either: it is
-made of scan leaks, the laser rays that a window or a glass wall lets out of
-the building, each a line of free cells with unknown space on both sides,
-which the sliver rule leaves out one by one but not where many of them
-overlap. Such a region belongs to no region (:func:`drop_scan_leaks`). On the
-shared benchmark half no region comes near it (at most 0.22 of a region's
-cells lie so near a wall); on the real deployments the regions it drops are
-the fans of rays outside the building.
+A region most of whose free cells lie within half the narrowest passage
+(``sliver_width``) of unknown space is no place either: it is made of scan
+leaks, the laser rays that a window or a glass wall lets out of the building,
+each a line of free cells with unknown space on both sides, which the sliver
+rule leaves out one by one but not where many of them overlap. Such a region
+belongs to no region (:func:`drop_scan_leaks`). Unknown space only: furniture,
+scan speckle and salt noise put occupied cells near most free cells of a
+finely resolved room, but not unknown ones. The shared benchmark half has no
+unknown cells, so the rule never applies there; on the real deployments the
+regions it drops are the fans of rays outside the building.
 """
 
 import heapq
@@ -26,9 +27,10 @@ from .kernels.fill import clearance_fill, clearance_refill
 from .kernels.labels import (border_saddles, count_labels, label_maxima,
                              largest_piece_of_each_label, lookup, nearest_cells, upsample_labels)
 
-#: A region is a scan leak when more than this share of its cells lie within half the narrowest
-#: passage of a wall or unknown space: most of them, so a room, a corridor or a closet (a
-#: 1 x 2 m closet has about 0.3 of its cells so near its walls) never is. None keeps every
+#: A region is a scan leak when more than this share of its free cells lie within half the
+#: narrowest passage of unknown space: most of them, so a room or a corridor, whose free cells
+#: are mostly farther than that from the space beyond its walls, never is (a 1 x 2 m closet
+#: with unknown space right behind its walls has about 0.3 of them so near). None keeps every
 #: region (for the ablation).
 LEAK_SHARE = 0.5
 
@@ -285,14 +287,14 @@ def merge_small_regions(partition, cell_counts, pairs, counts, min_cells):
 
 
 def drop_scan_leaks(partition, cell_counts, near_counts, share=None):
-    """Drop the regions of ``partition`` (in place) most of whose cells lie near an obstacle.
+    """Drop the regions of ``partition`` (in place) most of whose cells lie near unknown space.
 
     Parameters
     ----------
     partition : Partition
     cell_counts, near_counts : ndarray, shape (n_basins,)
         Free cells of each basin, and those of them within half the narrowest
-        passage of an obstacle or of unknown space.
+        passage of unknown space.
     share : float, optional
         :data:`LEAK_SHARE` by default; None drops nothing.
 

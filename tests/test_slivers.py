@@ -10,7 +10,7 @@ from segmap.api import segment
 from segmap.geometry import opening, thin_parts
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from segmap.io import load_map
-from segmap.kernels.labels import distance_to_false
+from segmap.kernels.labels import distance_to_false, free_and_near_counts
 from segmap.params import Params
 from segmap.regions import Partition, drop_scan_leaks, merge_small_regions
 
@@ -169,7 +169,7 @@ def test_regions_made_of_rays_through_a_window_belong_to_no_region(monkeypatch):
     for region in kept:
         cells = labels == region
         free = cells & (grid.cells == FREE)
-        near = free & (distance_to_false(np.ascontiguousarray(grid.cells == FREE)) * 0.05 <= 0.1)
+        near = free & (distance_to_false(np.ascontiguousarray(grid.cells != UNKNOWN)) * 0.05 <= 0.1)
         assert near.sum() <= 0.5 * free.sum()
     # Without slivers there is no narrowest passage to judge by: every region stays.
     monkeypatch.setattr(regions, "LEAK_SHARE", 0.5)
@@ -189,3 +189,37 @@ def test_drop_scan_leaks_judges_each_region_whole():
     kept = Partition(3)
     kept.union(0, 1)
     assert drop_scan_leaks(kept, cells, near, share=0.8) == 0
+
+
+def test_a_finely_resolved_room_with_salt_noise_is_no_scan_leak():
+    # A 4 x 4 m room at 0.0125 m on an unknown canvas, with 0.5 % of its free cells turned
+    # occupied: near most of its free cells there is an occupied speck within 0.1 m, which is
+    # why the rule counts unknown space only (measured: counted against every obstacle, the rule
+    # took both rooms of iai_kitchen_2017 under such noise).
+    rng = np.random.default_rng(4)
+    cells = np.full((400, 400), UNKNOWN, dtype=np.uint8)
+    cells[30:370, 30:370] = OCCUPIED
+    cells[38:362, 38:362] = FREE
+    salt = (cells == FREE) & (rng.random(cells.shape) < 0.005)
+    cells[salt] = OCCUPIED
+    grid = OccupancyGrid(cells=cells, resolution=0.0125, origin=(0.0, 0.0, 0.0))
+    seg = segment(grid, Params())
+    assert seg.n_regions >= 1
+    labels = seg.labels_in_image_frame()
+    assert (labels[38:362, 38:362] > 0).mean() > 0.95
+
+
+@pytest.mark.parametrize("limit", [0.5, 1.0, 2.0, 2.9, 8.0])
+def test_free_and_near_counts_are_the_distance_images_counts(limit):
+    rng = np.random.default_rng(int(limit * 10))
+    for shape in [(60, 45), (1, 30), (30, 1)]:
+        labels = rng.integers(-1, 5, shape).astype(np.int32)
+        free = rng.random(shape) < 0.7
+        near = rng.random(shape) < 0.02
+        free_counts, near_counts = free_and_near_counts(labels, 5, free, near, limit)
+        # distance_to_false also counts the space beyond the grid's edge as near.
+        distance = distance_to_false(np.ascontiguousarray(~near))
+        kept = (labels >= 0) & free
+        assert np.array_equal(free_counts, np.bincount(labels[kept], minlength=5))
+        assert np.array_equal(near_counts, np.bincount(labels[kept & (distance <= limit)],
+                                                       minlength=5))

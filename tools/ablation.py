@@ -40,7 +40,7 @@ VARIANTS = [
      {"fusion.NARROWINGS": False}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
-    ("fans of scan rays kept as regions (no scan-leak rule; changes real maps, not the benchmark)",
+    ("fans of scan rays kept as regions (no scan-leak rule; the benchmark has no unknown cells)",
      {"regions.LEAK_SHARE": None}),
     ("without clutter (every obstacle is structure)", {"clutter_area": 0.0}),
     ("clutter of any shape (no compactness test)", {"clearance.COMPACT_CLUTTER": None}),

@@ -1545,20 +1545,61 @@ def count_labels(labels, n_labels, where):
 
 
 @njit(cache=True, nogil=True)
-def free_and_near_counts(labels, n_labels, distance, limit):
-    """Per label 0..n_labels-1, its cells with ``distance`` above 0 (free cells) and those of
-    them with ``distance`` at most ``limit`` (near an obstacle), without full-size masks."""
-    free = np.zeros(n_labels, dtype=np.int64)
-    near = np.zeros(n_labels, dtype=np.int64)
-    flat = labels.ravel()
-    values = distance.ravel()
-    for i in range(flat.shape[0]):
-        k = flat[i]
-        if 0 <= k < n_labels and values[i] > 0:
-            free[k] += 1
-            if values[i] <= limit:
-                near[k] += 1
-    return free, near
+def free_and_near_counts(labels, n_labels, free, near, limit):
+    """Per label 0..n_labels-1, its ``free`` cells and those of them with a ``near`` cell at most
+    ``limit`` cells away (between cell centres, as :func:`distance_to_false` measures, which
+    counts the space beyond the grid's edge as such a cell too).
+
+    Along each row the distance to the nearest ``near`` cell (up to the limit)
+    first, then, for each cell, the rows within the limit above and below:
+    linear in the grid for a given limit, with two bytes per cell of scratch
+    instead of a full distance image.
+    """
+    height, width = labels.shape
+    free_counts = np.zeros(n_labels, dtype=np.int64)
+    near_counts = np.zeros(n_labels, dtype=np.int64)
+    reach = int(limit)
+    far = reach + 1
+    # Along each row: how far the nearest near cell is, capped beyond the reach.
+    along = np.empty((height, width), dtype=np.int16)
+    for r in range(height):
+        last = -1  # beyond the edge
+        for c in range(width):
+            if near[r, c]:
+                last = c
+            along[r, c] = min(c - last, far)
+        last = width
+        for c in range(width - 1, -1, -1):
+            if near[r, c]:
+                last = c
+            along[r, c] = min(along[r, c], min(last - c, far))
+    limit_sq = limit * limit
+    best = np.empty(width, dtype=np.int64)
+    for r in range(height):
+        for c in range(width):
+            best[c] = far * far + far * far
+        for dr in range(-reach, reach + 1):
+            rr = r + dr
+            if rr < -1 or rr > height:
+                continue
+            if rr == -1 or rr == height:  # the row beyond the edge
+                for c in range(width):
+                    if dr * dr < best[c]:
+                        best[c] = dr * dr
+                continue
+            for c in range(width):
+                d = along[rr, c]
+                if d <= reach:
+                    value = d * d + dr * dr
+                    if value < best[c]:
+                        best[c] = value
+        for c in range(width):
+            k = labels[r, c]
+            if 0 <= k < n_labels and free[r, c]:
+                free_counts[k] += 1
+                if best[c] <= limit_sq:
+                    near_counts[k] += 1
+    return free_counts, near_counts
 
 
 @njit(cache=True, parallel=True, nogil=True)
