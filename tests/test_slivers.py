@@ -223,3 +223,17 @@ def test_free_and_near_counts_are_the_distance_images_counts(limit):
         assert np.array_equal(free_counts, np.bincount(labels[kept], minlength=5))
         assert np.array_equal(near_counts, np.bincount(labels[kept & (distance <= limit)],
                                                        minlength=5))
+
+
+def test_the_fans_of_strands_tsc_1701_belong_to_no_region(monkeypatch):
+    # measured: 91 regions with the rule, 98 without; the cells it unlabels are the fans' (1.2 %
+    # of the labelled cells), not a room's; 48 cells, furniture the rooms beside now claim, are
+    # labelled only with it
+    grid = load_map(shared_path("datasets", "real_maps", "strands_tsc_1701", "tsc_1701.yaml"))
+    with_rule = segment(grid, Params())
+    monkeypatch.setattr(regions, "LEAK_SHARE", None)
+    without = segment(grid, Params())
+    assert with_rule.n_regions < without.n_regions
+    kept, before = with_rule.labels_in_image_frame() > 0, without.labels_in_image_frame() > 0
+    assert (kept & ~before).sum() < 0.001 * before.sum()
+    assert (before & ~kept).sum() < 0.03 * before.sum()
