@@ -692,7 +692,6 @@ class WallTest:
             self.inner.fused(keep, gone)
 
 
-
 class WallLinesNear:
     """Whether a wall line runs between two regions near a cell of their border.
 

@@ -1485,18 +1485,12 @@ def sobel_nearest(values, axis):
     """``scipy.ndimage.sobel(values, axis, mode="nearest")`` of a float32 image, as float32: the
     difference of the two neighbours along ``axis``, then the 1-2-1 smoothing across it."""
     values = np.asarray(values, dtype=np.float32)
-    padded = _edge_padded(values, 1, axis).astype(np.float64)
-    if axis == 0:
-        difference = (padded[2:] - padded[:-2]).astype(np.float32)
-    else:
-        difference = (padded[:, 2:] - padded[:, :-2]).astype(np.float32)
-    across = 1 - axis
-    padded = _edge_padded(difference, 1, across).astype(np.float64)
-    if across == 0:
-        smoothed = padded[1:-1] * 2.0 + (padded[:-2] + padded[2:])
-    else:
-        smoothed = padded[:, 1:-1] * 2.0 + (padded[:, :-2] + padded[:, 2:])
-    return smoothed.astype(np.float32)
+    if axis == 1:
+        return sobel_nearest(values.T, 0).T
+    padded = _edge_padded(values, 1, 0).astype(np.float64)
+    difference = (padded[2:] - padded[:-2]).astype(np.float32)
+    padded = _edge_padded(difference, 1, 1).astype(np.float64)
+    return (padded[:, 1:-1] * 2.0 + (padded[:, :-2] + padded[:, 2:])).astype(np.float32)
 
 
 @njit(cache=True, nogil=True)
