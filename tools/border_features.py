@@ -200,10 +200,12 @@ def run_map(image, params, policy, wall_params=None, floor=0.5, truth_image=None
 
     original = api.fuse_by_saddle
 
-    def fuse(partition, pairs, saddles, side_peaks, ratio, convexity=None, *passages):
-        # The furniture passages (and their own ratio) pass through unchanged.
+    def fuse(partition, pairs, saddles, side_peaks, ratio, convexity=None, *passages, **keywords):
+        # The furniture passages (and their own ratio) pass through unchanged; the narrowing
+        # rule is left out (the policy decides every border, see the module's docstring).
+        keywords.pop("narrowing", None)
         return original(partition, pairs, saddles, side_peaks, min(ratio, floor), convexity,
-                        *passages)
+                        *passages, **keywords)
 
     adjacency = api.label_adjacency
 
