@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PIP_QUIET ?= -q
 
-.PHONY: run test bench eval ablation figures clean
+.PHONY: run test bench eval ablation scenes figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -47,3 +47,6 @@ figures: $(STAMP)
 
 ablation: $(STAMP)
 	$(BIN)/python tools/ablation.py
+
+scenes: $(STAMP)
+	$(BIN)/python tools/scenes.py

@@ -1,0 +1,67 @@
+"""The research harnesses in tools/: the border recorder of tools/border_features.py (through
+which tools/wall_eval.py runs every policy) and the drawn floors of tools/scenes.py. They are
+run on small synthetic maps here so that a change to the stages they hook into shows."""
+
+import importlib.util
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from segmap.api import segment
+from segmap.grid import FREE
+from segmap.params import resolve_params
+
+import synthetic
+
+
+def _tool(name):
+    sys.path.insert(0, str(REPO / "tools"))
+    try:
+        spec = importlib.util.spec_from_file_location(name, REPO / "tools" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(REPO / "tools"))
+    return module
+
+
+border_features = _tool("border_features")
+wall_eval = _tool("wall_eval")
+scenes = _tool("scenes")
+PARAMS = resolve_params(REPO / "configs" / "default.yaml")
+
+
+def test_the_recorded_baseline_segments_as_segment_does():
+    # On a floor of rooms with doors no border is a narrowing, the one rule the baseline leaves
+    # out, so the harness's baseline policy must give segment()'s own regions.
+    grid = synthetic.office()
+    labels, rows = border_features.run_map(grid, PARAMS, wall_eval.policy_of("baseline"))
+    assert np.array_equal(labels, segment(grid, PARAMS).labels)
+    assert rows, "the fusion considered no border"
+    for row in rows:
+        assert set(border_features.FEATURES) <= set(row)
+        assert row["decision"] == row["baseline"]
+
+
+def test_a_policy_that_never_fuses_keeps_every_basin_apart():
+    grid = synthetic.office()
+    fused, _ = border_features.run_map(grid, PARAMS, wall_eval.policy_of("baseline"))
+    apart, rows = border_features.run_map(grid, PARAMS, lambda row: False)
+    assert len(np.unique(apart[apart > 0])) > len(np.unique(fused[fused > 0]))
+    assert all(row["decision"] == 0 for row in rows)
+
+
+@pytest.mark.parametrize("scene", scenes.scenes(), ids=lambda scene: scene.name)
+def test_every_free_cell_of_a_drawn_floor_is_in_one_room(scene):
+    free = scene.cells == FREE
+    assert np.all((scene.rooms > 0) == free)
+    assert sorted(np.unique(scene.rooms[free]).tolist()) == list(range(1, scene.n_rooms + 1))
+
+
+def test_a_drawn_floor_of_separate_rooms_scores_as_the_benchmark_does():
+    # Two rooms through a 3 m gap in a 5 m wall: segmap keeps them apart (README's table).
+    regions, recall, precision = scenes.score(scenes.wall_gap(3.0), PARAMS)
+    assert regions == 2
+    assert recall > 0.95 and precision > 0.95
