@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
-from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
 from .furniture import label_furniture
 from . import fusion
@@ -219,8 +219,14 @@ def segment(grid, params=None):
     Returns
     -------
     Segmentation
+
+    Raises
+    ------
+    SegmapError
+        For a grid whose cells are not a map's (:data:`segmap.grid.RESOLUTION_RANGE`).
     """
     params = params or Params()
+    check_resolution(grid.resolution, "the grid's resolution")
     timings = {}
     clock = time.perf_counter()
 

@@ -207,6 +207,9 @@ def _in_long_groups(labels, pieces, boxes, max_extent, gap):
     # Which of ``pieces`` (a flag per label) lie in a group whose box has a diagonal over
     # ``max_extent``: a piece and every obstacle with at most ``gap`` free cells between them
     # are one group, and so on through the pieces among them (a chain of dashes is one wall).
+    # No two cells of the map are farther apart than its diagonal, so a wider gap (a finely
+    # resolved map's sliver width can be thousands of cells) groups alike with a smaller disc.
+    gap = min(gap, float(np.hypot(*labels.shape)))
     top, left, bottom, right = group_boxes(labels, pieces, *boxes, disc_offsets(gap + 1.0))
     return pieces & (np.hypot(bottom - top + 1, right - left + 1) > max_extent)
 

@@ -7,13 +7,36 @@ transforms here follow that convention, including the rotation by yaw about
 the origin.
 """
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .errors import SegmapError
+
 FREE = np.uint8(0)
 OCCUPIED = np.uint8(1)
 UNKNOWN = np.uint8(2)
+
+#: The range of cell sizes (metres) a map may have. Robots' maps use about 1 to 10 cm; the
+#: stages measure in metres, so a cell of a micrometre (a yaml written in the wrong unit) makes
+#: a person's width thousands of cells, and costs what that many cells across do on any map.
+RESOLUTION_RANGE = (0.001, 1000.0)
+
+
+def check_resolution(resolution, name="resolution", path=None):
+    """Raise :class:`segmap.errors.SegmapError` (about ``path``, when given) unless
+    ``resolution`` is a cell size in metres within :data:`RESOLUTION_RANGE`; return it as a
+    float."""
+    real = not isinstance(resolution, bool) and isinstance(resolution, (int, float, np.number))
+    if not (real and math.isfinite(resolution) and resolution > 0):
+        raise SegmapError(f"{name} must be a finite number above 0, got {resolution!r}", path)
+    low, high = RESOLUTION_RANGE
+    if not low <= resolution <= high:
+        raise SegmapError(f"{name} {resolution:g} m is outside {low:g}..{high:g} m a cell: no "
+                          "robot's map has cells of that size (metres written in another unit?)",
+                          path)
+    return float(resolution)
 
 
 @dataclass(frozen=True, eq=False)

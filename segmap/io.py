@@ -76,7 +76,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from .errors import SegmapError
-from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 
 DEFAULT_RESOLUTION = 0.05
 DEFAULT_ORIGIN = (0.0, 0.0, 0.0)
@@ -252,9 +252,8 @@ def image_origin(grid):
 
 
 def _check_options(resolution, free_above, comparison, crop_margin, max_cells):
-    if resolution is not None and not (_is_real(resolution) and math.isfinite(resolution)
-                                       and resolution > 0):
-        raise SegmapError(f"resolution must be a finite number above 0, got {resolution!r}")
+    if resolution is not None:
+        check_resolution(resolution)
     if free_above is not None and not (_is_real(free_above) and 0 <= free_above <= 255):
         raise SegmapError(f"free_above must be a grey value in 0..255, got {free_above!r}")
     if not isinstance(comparison, str) or comparison.lower() not in COMPARISONS:
@@ -367,8 +366,7 @@ def read_map_yaml(path):
                           f"{', '.join(repr(key) for key in missing)}", path)
     image_ref = _image_reference(document["image"], path)
     resolution = _as_double(document["resolution"], "resolution", path)
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise SegmapError(f"'resolution' must be a finite number above 0, got {resolution}", path)
+    check_resolution(resolution, "'resolution'", path)
     occupied = _threshold(document, "occupied_thresh", path)
     free = _threshold(document, "free_thresh", path)
     if free >= occupied:

@@ -143,6 +143,13 @@ def test_resolution_not_positive_and_finite(tmp_path, value):
     assert_bad_yaml(tmp_path, "'resolution' must be a finite number above 0", resolution=value)
 
 
+@pytest.mark.parametrize("value", ["0.0001", "1e-200", "1001", "1e308"])
+def test_resolution_no_map_has(tmp_path, value):
+    # Cells of a tenth of a millimetre made the stages' widths thousands of cells (minutes on a
+    # map of 300 x 200 cells, or a memory error), and 1e308 overflowed a cell's area.
+    assert_bad_yaml(tmp_path, "'resolution' ", "m is outside 0.001..1000 m a cell", resolution=value)
+
+
 @pytest.mark.parametrize("value, message", [
     ("[0.0, 0.0]", "must have 3 elements"),
     ("[0.0, 0.0, 0.0, 0.0]", "must have 3 elements"),

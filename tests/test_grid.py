@@ -116,3 +116,25 @@ def test_crop_of_an_all_unknown_grid_is_the_grid():
     grid = grid_of(cells=np.full((3, 3), UNKNOWN, dtype=np.uint8))
     assert grid.crop(2) is grid
     assert grid.uncrop(grid.cells) is grid.cells
+
+
+@pytest.mark.parametrize("resolution", [1e-4, 1e-200, 1001.0, 1e308])
+def test_cells_no_map_has_are_refused_before_any_stage(resolution):
+    from pathlib import Path
+
+    from segmap.api import segment
+    from segmap.errors import SegmapError
+    from segmap.io import load_map
+
+    grid = OccupancyGrid(np.zeros((20, 30), dtype=np.uint8), resolution)
+    with pytest.raises(SegmapError, match="outside 0.001..1000 m a cell"):
+        segment(grid)
+    with pytest.raises(SegmapError, match="outside 0.001..1000 m a cell"):
+        load_map(Path(__file__), resolution=resolution)
+
+
+def test_the_ends_of_the_resolution_range_are_maps():
+    from segmap.grid import RESOLUTION_RANGE, check_resolution
+
+    for resolution in RESOLUTION_RANGE:
+        assert check_resolution(resolution) == resolution
