@@ -196,8 +196,13 @@ def thin_parts(mask, distance, radius, min_cells):
     -------
     ndarray of bool, shape (H, W)
     """
-    thin = out_of_reach(distance, float(radius), disc_offsets(radius)) & mask
-    return large_pieces(thin, int(np.ceil(min_cells)))
+    if radius <= SCANNED_RADIUS:
+        thin = out_of_reach(distance, float(radius), disc_offsets(radius))
+    else:
+        # A disc this large would be scanned around every cell (a finely resolved map's
+        # passage is tens of cells wide); the cells no centre is within reach of are the same.
+        thin = (distance > 0) & (distance <= radius) & ~within(distance > radius, radius)
+    return large_pieces(thin & mask, int(np.ceil(min_cells)))
 
 
 def within(targets, radius):

@@ -7,10 +7,10 @@ from scipy import ndimage
 from segmap import evaluation as ev
 from segmap import regions
 from segmap.api import segment
-from segmap.geometry import opening, thin_parts
+from segmap.geometry import SCANNED_RADIUS, disc_offsets, large_pieces, opening, thin_parts
 from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from segmap.io import load_map
-from segmap.kernels.labels import distance_to_false, free_and_near_counts
+from segmap.kernels.labels import distance_to_false, free_and_near_counts, out_of_reach
 from segmap.params import Params
 from segmap.regions import Partition, drop_scan_leaks, merge_small_regions
 
@@ -73,6 +73,22 @@ def test_thin_parts_is_what_an_opening_takes_away_less_the_small_pieces():
     spur = thin_parts(line, distance, 2.0, 4)
     assert spur[10, 36:40].all() and np.count_nonzero(spur[8:13, 34:]) == 4
     assert not thin_parts(line, distance, 2.0, 5)[10, 36:40].any()
+
+
+def test_thin_parts_of_a_large_disc_are_the_scanned_disc_s():
+    # Above SCANNED_RADIUS thin_parts finds the cells out of reach by distance transforms (a
+    # finely resolved map's passages are tens of cells wide); they are the scan's, map edge too.
+    rng = np.random.default_rng(11)
+    for trial in range(12):
+        height, width = rng.integers(40, 120, 2)
+        mask = np.ones((height, width), dtype=bool)
+        for _ in range(rng.integers(1, 30)):
+            r0, c0 = rng.integers(0, height), rng.integers(0, width)
+            mask[r0:r0 + rng.integers(1, 15), c0:c0 + rng.integers(1, 15)] = False
+        distance = distance_to_false(mask)
+        for radius in (SCANNED_RADIUS + 0.5, 14.2, 20.0, 31.7):
+            scanned = out_of_reach(distance, radius, disc_offsets(radius)) & mask
+            assert np.array_equal(thin_parts(mask, distance, radius, 3), large_pieces(scanned, 3))
 
 
 def test_freiburg101_regions_stop_at_the_outer_wall():
