@@ -270,7 +270,7 @@ def segment(grid, params=None):
                              working.map_obstacle)
     lap("merge")
 
-    if params.stem_ratio is not None and mean_shift.n_basins > 1:
+    if params.stem_ratio is not None and mean_shift.n_basins > 0:
         # The sources give the basin labels again in one lookup; without them the stems' scratch
         # comes on top of both images, the peak memory of a large open map.
         del basin_labels

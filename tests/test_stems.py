@@ -42,6 +42,16 @@ def test_a_dead_end_corridor_off_a_hall_is_a_region_of_its_own():
     assert not np.any(corridor[:, :185])              # and nothing of the hall
 
 
+def test_a_map_of_one_basin_has_its_stems_too():
+    # A 4.5 m corridor off the hall: the whole map shifts to the hall's maximum, one basin, and
+    # the stems stage ran only on maps of several basins.
+    grid = hall_with_corridor(length=90)
+    assert segment(grid, NO_STEMS).mean_shift.n_basins == 1
+    with_stems = segment(grid, Params())
+    assert with_stems.n_regions == 2
+    assert with_stems.labels[HALL] != with_stems.labels[100, 270]
+
+
 def test_a_short_bay_stays_with_its_hall():
     assert segment(hall_with_corridor(length=40), Params()).n_regions == 1
 
