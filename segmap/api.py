@@ -8,6 +8,7 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
 from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
+from .kernels.walls import between_wall_ends
 from .furniture import label_furniture
 from . import fusion
 from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
@@ -153,8 +154,9 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     bounds; None where there is none, or to treat every border alike.
     ``walls``: the map's walls (obstacles without clutter, at the map's
     resolution), for the wall lines that tell a narrowing passage from a
-    doorway (:data:`segmap.fusion.NARROWINGS`); None judges every border by
-    the fusion ratio.
+    doorway (:data:`segmap.fusion.NARROWINGS`) and the wall ends that make
+    an opening a room boundary however wide (:data:`segmap.fusion.WALL_ENDS`);
+    None judges every border by the fusion ratio.
 
     Returns
     -------
@@ -165,7 +167,9 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     by_furniture = furniture is not None and fusion.FURNITURE_PASSAGE is not None
     by_walls = (walls is not None and fusion.NARROWINGS and fusion.FURNITURE_PASSAGE is not None
                 and params.convex_fusion_below is not None)
-    adjacency = label_adjacency(basin_labels, distance, with_cells=by_furniture or by_walls)
+    by_wall_ends = walls is not None and fusion.WALL_ENDS
+    adjacency = label_adjacency(basin_labels, distance,
+                                with_cells=by_furniture or by_walls or by_wall_ends)
     pairs, counts, saddles = adjacency[:3]
     if params.fusion_ratio is not None and n_basins > 1:
         widths = near_border_widths(basin_labels, distance, pairs,
@@ -190,10 +194,14 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
                 return convexity.continues(a, b, stem_shapes.CORRIDOR) and not lines.between(
                     a, b, cell, regions_of)
 
+        wall_ends = None
+        if by_wall_ends:
+            scale = fusion.WALL_END / grid.resolution
+            wall_ends = between_wall_ends(walls, distance, adjacency[3], scale, scale)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE,
                        saddle_cells=adjacency[3] if len(adjacency) > 3 else None,
-                       narrowing=narrowing)
+                       narrowing=narrowing, wall_ends=wall_ends)
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)

@@ -62,6 +62,15 @@ benchmark half every such border below the fusion ratio has a wall line
 across it (without the wall test two rooms off lab_intel's ring corridor
 join it: plain precision 96.4 -> 96.0, MCC 0.75 -> 0.72), so the benchmark
 figures do not change; on real deployments the pieces of corridors join.
+
+A wall with a wide gap keeps its rooms apart. Two rooms whose wall is open
+along most of its length score as one space, and their union is as convex.
+But the wall's two ends stand on either side of the gap, in line with it:
+where a border's saddle lies between two thin walls that end there and run
+on away from it (:data:`WALL_ENDS`), the border is never fused, unless
+furniture bounds it. On the shared benchmark half the kernel puts 129
+borders between wall ends, all true room boundaries and all doors kept apart
+already, so the benchmark figures do not change.
 """
 
 import functools
@@ -98,6 +107,15 @@ PASSAGES_LEAD_ON = True
 #: which no wall line runs near the border's saddle fuse from :data:`FURNITURE_PASSAGE` up.
 #: False keeps them to the fusion ratio (for the ablation).
 NARROWINGS = True
+#: An opening between two wall ends is a room boundary, however wide: a border whose saddle lies
+#: between two thin walls that end there and run on in line with it, away from it (a wall with
+#: a wide gap; :func:`segmap.kernels.walls.between_wall_ends`), is never fused. False judges it
+#: by the fusion ratio (for the ablation).
+WALL_ENDS = True
+#: The scale of a wall's end, metres: it runs on at least this far in line with the opening,
+#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.2 to
+#: 0.5 give the same regions on the benchmark and the drawn floors of ``make scenes``.
+WALL_END = 0.2
 
 
 class ConvexityTest:
@@ -222,7 +240,8 @@ def _stack(a, b):
 
 
 def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None, furniture=None,
-                   furniture_ratio=FURNITURE_PASSAGE, saddle_cells=None, narrowing=None):
+                   furniture_ratio=FURNITURE_PASSAGE, saddle_cells=None, narrowing=None,
+                   wall_ends=None):
     """Fuse regions of ``partition`` (in place) while saddle / wider side >= ``ratio``.
 
     Parameters
@@ -252,6 +271,10 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         ``narrowing(a, b, cell)``: whether regions ``a`` and ``b`` (roots)
         are pieces of one passage that narrows at their border's saddle
         ``cell`` (no doorway); such a pair fuses from ``furniture_ratio`` up.
+    wall_ends : ndarray of bool, shape (len(pairs),), optional
+        The borders whose saddle lies between two wall ends (:data:`WALL_ENDS`): never fused,
+        unless furniture bounds them. A fused border is such a border when the one of its parts
+        with the larger saddle is (either, on a tie).
 
     Returns
     -------
@@ -275,19 +298,22 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         furniture = np.zeros(len(pairs), dtype=bool)
     if saddle_cells is None:
         saddle_cells = np.full(len(pairs), -1, dtype=np.int64)
-    # slot -> {other slot: [saddle, width on this side, width on the other, furniture, cell]}
+    if wall_ends is None:
+        wall_ends = np.zeros(len(pairs), dtype=bool)
+    # slot -> {other slot: [saddle, width on this side, width on the other, furniture, cell,
+    # between wall ends]}
     table = {}
-    for (a, b), saddle, (wa, wb), passage, cell in zip(
+    for (a, b), saddle, (wa, wb), passage, cell, jambs in zip(
             roots[pairs].tolist() if len(pairs) else [], saddles.tolist(), side_peaks.tolist(),
-            furniture.tolist(), saddle_cells.tolist()):
+            furniture.tolist(), saddle_cells.tolist(), wall_ends.tolist()):
         if a != b:
-            _join_edge(table, a, b, [saddle, wa, wb, passage, cell])
+            _join_edge(table, a, b, [saddle, wa, wb, passage, cell, jambs])
     name = {slot: slot for slot in table}  # slot -> the region's root basin
     live = {}  # (slot, slot) -> the count of the border's one valid queue entry
     count = itertools.count()
 
     def entry(sa, sb):
-        saddle, wa, wb, _, _ = table[sa][sb]
+        saddle, wa, wb = table[sa][sb][:3]
         key = (sa, sb) if sa < sb else (sb, sa)
         live[key] = stamp = next(count)
         a, b = name[sa], name[sb]
@@ -308,6 +334,8 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         lo, hi = sorted((name[key[0]], name[key[1]]))
         if table[key[0]][key[1]][3] and score >= furniture_ratio:
             allowed = True
+        elif table[key[0]][key[1]][5]:
+            allowed = False
         elif score < ratio:
             allowed = (narrowing is not None and score >= furniture_ratio
                        and narrowing(lo, hi, table[key[0]][key[1]][4]))
@@ -331,12 +359,12 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         del name[small]
         del table[big][small]
         again = set()
-        for other, (saddle, w_small, w_other, passage, cell) in table.pop(small).items():
+        for other, (saddle, w_small, w_other, passage, cell, jambs) in table.pop(small).items():
             if other == big:
                 continue
             del table[other][small]
             live.pop((small, other) if small < other else (other, small), None)
-            _join_edge(table, big, other, [saddle, w_small, w_other, passage, cell])
+            _join_edge(table, big, other, [saddle, w_small, w_other, passage, cell, jambs])
             again.add(other)
         # Refused borders of either part are tried again, now that a side has grown.
         for slot in (small, big):
@@ -361,21 +389,22 @@ def _leads_on(table, slots, part, ratio):
 
 
 def _join_edge(edges, a, b, values):
-    """Add border values (saddle, a-side width, b-side width, furniture passage, saddle cell) to
-    the edge a-b, keeping the maxima, and the furniture flag and cell of the border with the
-    larger saddle (on a tie: either flag, the lower cell)."""
+    """Add border values (saddle, a-side width, b-side width, furniture passage, saddle cell,
+    between wall ends) to the edge a-b, keeping the maxima, and the flags and cell of the border
+    with the larger saddle (on a tie: either flag, the lower cell)."""
     edges.setdefault(a, {})
     edges.setdefault(b, {})
     old = edges[a].get(b)
     if old is not None:
         if old[0] != values[0]:
-            passage, cell = (old[3], old[4]) if old[0] > values[0] else (values[3], values[4])
+            wider = old if old[0] > values[0] else values
+            passage, cell, jambs = wider[3], wider[4], wider[5]
         else:
-            passage, cell = old[3] or values[3], min(old[4], values[4])
+            passage, cell, jambs = old[3] or values[3], min(old[4], values[4]), old[5] or values[5]
         values = [max(old[0], values[0]), max(old[1], values[1]), max(old[2], values[2]), passage,
-                  cell]
+                  cell, jambs]
     edges[a][b] = values
-    edges[b][a] = [values[0], values[2], values[1], values[3], values[4]]
+    edges[b][a] = [values[0], values[2], values[1], *values[3:]]
 
 
 def freestanding_furniture(obstacle, resolution, max_area, outside=None):

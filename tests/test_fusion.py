@@ -468,3 +468,46 @@ def _default_score(grid, truth, measure):
     # One of evaluate_pair's measures of the default segmentation of ``grid``.
     labels = ev.segmentation_from_labels(segment(grid, Params()).labels_in_image_frame())
     return ev.evaluate_pair(labels, truth)[measure]
+
+
+def two_rooms_with_a_gap(gap_m, resolution=0.05):
+    """Two 5 x 5 m rooms side by side; their wall (0.1 m) has a ``gap_m`` gap in its middle."""
+    cells = np.full((104, 204), FREE, dtype=np.uint8)
+    walls_around(cells, 2)
+    box(cells, 0, 101, 104, 103)
+    half = int(round(gap_m / resolution / 2))
+    cells[52 - half:52 + half, 101:103] = FREE
+    return OccupancyGrid(cells=cells, resolution=resolution, origin=(0.0, 0.0, 0.0))
+
+
+def test_a_wall_with_a_wide_gap_keeps_its_two_rooms_apart(monkeypatch):
+    # A 4 m gap in a 5 m wall scores the fusion ratio itself, and the two rooms' union is a
+    # rectangle; the walls end on either side of the gap, in line with it.
+    grid = two_rooms_with_a_gap(4.0)
+    apart = segment(grid, Params())
+    assert apart.n_regions == 2
+    assert apart.labels[52, 50] != apart.labels[52, 150]
+    monkeypatch.setattr(fusion, "WALL_ENDS", False)
+    assert segment(grid, Params()).n_regions == 1
+
+
+def test_a_border_between_wall_ends_is_refused_unless_furniture_bounds_it():
+    pairs, widths, saddles = np.array([[0, 1]]), np.array([[1.0, 1.0]]), np.array([SURE])
+    for ends, passage, fused in [(False, False, True), (True, False, False), (True, True, True)]:
+        partition = Partition(2)
+        fuse_by_saddle(partition, pairs, saddles, widths, 0.8, None, np.array([passage]), 0.7,
+                       wall_ends=np.array([ends]))
+        assert (partition.find(0) == partition.find(1)) == fused
+
+
+def test_a_fused_border_is_between_wall_ends_where_its_widest_part_is():
+    # Basins 1 and 2 fuse (a sure border); of their two borders with basin 0 the wider one,
+    # between wall ends, decides, then the narrower.
+    pairs = np.array([[0, 1], [0, 2], [1, 2]])
+    widths = np.ones((3, 2))
+    for ends, fused in [([True, False, False], True), ([False, True, False], False)]:
+        partition = Partition(3)
+        fuse_by_saddle(partition, pairs, np.array([0.85, 0.9, 1.0]), widths, 0.8,
+                       wall_ends=np.array(ends))
+        assert partition.find(1) == partition.find(2)
+        assert (partition.find(0) == partition.find(1)) == fused

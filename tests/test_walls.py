@@ -12,6 +12,9 @@ import pytest
 
 from segmap.errors import SegmapError
 from segmap.fusion import fuse_by_saddle
+from segmap.grid import FREE, OCCUPIED
+from segmap.kernels.labels import distance_to_false
+from segmap.kernels.walls import between_wall_ends
 from segmap.regions import Partition
 from segmap.walls import (LineSides, WallLinesNear, WallParams, WallTest, border_wall_cells,
                           near_openings, refine_direction, side_counts, snap_borders, wall_lines)
@@ -371,3 +374,29 @@ def test_side_counts_are_sorted_by_piece_label_and_side():
     assert np.array_equal(order, np.arange(len(keys)))
     assert len(np.unique(keys, axis=0)) == len(keys)
     assert set(np.unique(counts[:, 2]).tolist()) <= {0, 1} and (counts[:, 3] > 0).all()
+
+
+def _saddle_between(cells, row, col, scale=4.0):
+    obstacle = cells == OCCUPIED
+    distance = distance_to_false(~obstacle)
+    return bool(between_wall_ends(obstacle, distance, np.array([row * cells.shape[1] + col]),
+                                  scale, scale)[0])
+
+
+def test_wall_ends_are_found_at_a_gap_in_a_wall_and_nowhere_else():
+    cells = np.full((104, 204), FREE, dtype=np.uint8)
+    cells[:2] = cells[-2:] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    cells[:, 101:103] = OCCUPIED
+    cells[22:82, 101:103] = FREE                   # a 3 m gap in the wall between two rooms
+    assert _saddle_between(cells, 52, 101)
+    assert not _saddle_between(cells, 52, 50)      # a room's middle: walls' faces all round
+    corridor = np.full((60, 200), OCCUPIED, dtype=np.uint8)
+    corridor[20:40, :] = FREE                       # a 1 m corridor
+    corridor[:20, 100:102] = OCCUPIED               # a partition meeting its wall from behind
+    corridor[:18, 60:140] = FREE
+    corridor[:18, 100:102] = OCCUPIED
+    assert not _saddle_between(corridor, 30, 101)  # a cut across it at the partition
+    assert not _saddle_between(corridor, 30, 10, 4.0)  # its end: a wall's face and the edge
+    assert not _saddle_between(cells, 0, 0)        # no clearance at all
+    assert not _saddle_between(cells, 52, 2)       # beside the outer wall

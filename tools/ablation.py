@@ -38,6 +38,9 @@ VARIANTS = [
     ("corridors that narrow judged by the fusion ratio alone (no narrowing rule; changes real "
      "maps, not the benchmark)",
      {"fusion.NARROWINGS": False}),
+    ("openings between wall ends judged by the fusion ratio alone (no wall-ends rule; changes "
+     "the drawn floors of make scenes, not the benchmark)",
+     {"fusion.WALL_ENDS": False}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("fans of scan rays kept as regions (no scan-leak rule; the benchmark has no unknown cells)",

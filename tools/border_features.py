@@ -18,7 +18,9 @@ from its queue is recorded with
   1 m of the piece), over openings only and over openings and extensions,
 * ``baseline``: what today's decision says (fuse or not) by the fusion ratio and the
   convexity test; the narrowing-passage rule (:data:`segmap.fusion.NARROWINGS`), which
-  decides no border of the benchmark, is left out,
+  decides no border of the benchmark, is left out; a border between two wall ends
+  (:data:`segmap.fusion.WALL_ENDS`) is refused before any policy is asked, as in ``segment()``,
+  and recorded by none,
 * ``truth``: 1 if the two regions lie mostly in different ground-truth rooms
   (a true room boundary), 0 if in the same room.
 

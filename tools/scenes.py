@@ -185,7 +185,7 @@ def desks():
 def scenes():
     """Every scene, in the order of the table."""
     return ([bays(share) for share in (0.6, 0.7, 0.8, 0.9, 1.0)]
-            + [wall_gap(gap) for gap in (2.5, 3.0, 4.0)]
+            + [wall_gap(gap) for gap in (2.5, 3.0, 4.0, 4.5)]
             + [long_corridor(door) for door in (0.9, 1.6)]
             + [alcove(1.5, depth) for depth in (3.0, 4.5, 6.0)]
             + [corridor_into_hall(), l_room(), desks()])

@@ -418,3 +418,88 @@ def snap_to_pieces(labels, pieces, d_r, d_c, reach, before, after):
                         labels.flat[cell] = b
                         moved += 1
     return moved
+
+
+@njit(cache=True, nogil=True)
+def _obstacle_at(obstacle, r, c):
+    # Beyond the map's edge counts as obstacle: nothing there is free.
+    height, width = obstacle.shape
+    if 0 <= r < height and 0 <= c < width:
+        return obstacle[r, c]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
+    # Whether the obstacle at (p_r, p_c) is the end of a thin wall that runs on away from the
+    # opening along (u_r, u_c): an obstacle at every step up to ``length``, with free cells
+    # ``side`` to either side of it (a wall's face running across the line has none).
+    n_r, n_c = -u_c, u_r
+    for t in range(int(np.ceil(length)) + 1):
+        q_r, q_c = p_r + t * u_r, p_c + t * u_c
+        if not _obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))):
+            return False
+        for sign in (-1.0, 1.0):
+            if _obstacle_at(obstacle, int(np.floor(q_r + sign * side * n_r + 0.5)),
+                            int(np.floor(q_c + sign * side * n_c + 0.5))):
+                return False
+    return True
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def between_wall_ends(obstacle, distance, cells, length, side):
+    """Which of ``cells`` lie between two wall ends in line with them: the jambs of an opening.
+
+    For each cell (flat index; -1 for none) the obstacle nearest to it is found on the ring
+    just beyond its clearance (``distance``, cells), and another in the opposite direction
+    (within 26 degrees) on the same ring; the cell lies between wall ends when both are ends of
+    thin walls that run on away from it (:func:`_wall_end`, ``length`` and ``side`` in cells).
+    A saddle between two such jambs is an opening in a wall, however wide; a saddle between two
+    wall faces (a cut across a corridor) or a wall's end and a face (a corner) is not.
+
+    Returns
+    -------
+    ndarray of bool, shape (len(cells),)
+    """
+    height, width = obstacle.shape
+    out = np.zeros(cells.shape[0], dtype=np.bool_)
+    for k in prange(cells.shape[0]):
+        cell = cells[k]
+        if cell < 0:
+            continue
+        r, c = cell // width, cell % width
+        radius = distance[r, c] + 1.5
+        samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
+        best = 1e300
+        b_r, b_c = 0.0, 0.0
+        for i in range(samples):
+            angle = 2.0 * np.pi * i / samples
+            q_r, q_c = r + radius * np.sin(angle), c + radius * np.cos(angle)
+            i_r, i_c = int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))
+            if _obstacle_at(obstacle, i_r, i_c):
+                gap = (i_r - r) ** 2 + (i_c - c) ** 2
+                if gap < best:
+                    best, b_r, b_c = gap, float(i_r - r), float(i_c - c)
+        if best == 1e300 or best == 0:
+            continue
+        norm = np.sqrt(best)
+        u_r, u_c = b_r / norm, b_c / norm
+        best2 = 1e300
+        o_r, o_c = 0.0, 0.0
+        for i in range(samples):
+            angle = 2.0 * np.pi * i / samples
+            q_r, q_c = r + radius * np.sin(angle), c + radius * np.cos(angle)
+            i_r, i_c = int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))
+            d_r, d_c = float(i_r - r), float(i_c - c)
+            gap = d_r * d_r + d_c * d_c
+            if gap == 0 or d_r * u_r + d_c * u_c > -0.9 * np.sqrt(gap):
+                continue
+            if _obstacle_at(obstacle, i_r, i_c) and gap < best2:
+                best2, o_r, o_c = gap, d_r, d_c
+        if best2 == 1e300:
+            continue
+        norm2 = np.sqrt(best2)
+        out[k] = (_wall_end(obstacle, r + b_r, c + b_c, u_r, u_c, length, side)
+                  and _wall_end(obstacle, r + o_r, c + o_c, o_r / norm2, o_c / norm2,
+                                length, side))
+    return out
