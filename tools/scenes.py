@@ -11,8 +11,10 @@ would draw them (rectangles of the floor plan, not tuned to any output):
 * ``wall_gap``: two 5 m rooms apart by a wall with a wide gap;
 * ``long_corridor``: a 40 m corridor with ten 4 m rooms on each side, through
   doors of the given width;
-* ``alcove``: a dead-end corridor of the given width and depth off an 8 m
-  room (a stem too short for the stems rule);
+* ``alcove``: a dead-end corridor of the given width and depth cut into the
+  solid beside an 8 m room (a stem too short for the stems rule), and
+  ``corridor_between_rooms``: the same with thin walls and a room on either
+  side of it;
 * ``corridor_into_hall``: a 2 m corridor that runs into a hall along its
   whole width;
 * ``l_room``: one L-shaped room;
@@ -157,6 +159,21 @@ def alcove(width, depth):
     return floor.scene(f"{width:g} m x {depth:g} m dead end off an 8 m room")
 
 
+def corridor_between_rooms(width, depth):
+    # A dead end as buildings have them: thin walls, with a room on either side of it (whose
+    # doors are off the drawn floor).
+    floor = Floor(8.0, 8.0 + depth)
+    floor.wall_down(8.0, 0.0, 8.0)
+    floor.open_down(8.0, 4.0 - width / 2, 4.0 + width / 2)
+    floor.wall_along(4.0 - width / 2, 8.0, 8.0 + depth)
+    floor.wall_along(4.0 + width / 2, 8.0, 8.0 + depth)
+    floor.room(0.0, 0.0, 8.0, 8.0)
+    floor.room(4.0 - width / 2, 8.0, 4.0 + width / 2, 8.0 + depth)
+    floor.room(0.0, 8.0, 4.0 - width / 2, 8.0 + depth)
+    floor.room(4.0 + width / 2, 8.0, 8.0, 8.0 + depth)
+    return floor.scene(f"{width:g} m x {depth:g} m corridor off an 8 m room, rooms beside it")
+
+
 def corridor_into_hall():
     floor = Floor(10.0, 25.0)
     floor.solid(0.0, 10.0, 4.0, 25.0)
@@ -188,6 +205,7 @@ def scenes():
             + [wall_gap(gap) for gap in (2.5, 3.0, 4.0, 4.5)]
             + [long_corridor(door) for door in (0.9, 1.6)]
             + [alcove(1.5, depth) for depth in (3.0, 4.5, 6.0)]
+            + [corridor_between_rooms(1.5, depth) for depth in (3.0, 4.5)]
             + [corridor_into_hall(), l_room(), desks()])
 
 
