@@ -446,6 +446,27 @@ def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
     return True
 
 
+@njit(cache=True, nogil=True)
+def _nearest_on_ring(obstacle, r, c, radius, samples, u_r, u_c, opposite):
+    # The obstacle cell nearest to (r, c) among ``samples`` points of the ring of ``radius``
+    # around it, as an offset; with ``opposite``, only in directions within 26 degrees of the
+    # reverse of (u_r, u_c). Returns (found, d_r, d_c).
+    best = 1e300
+    b_r, b_c = 0.0, 0.0
+    for i in range(samples):
+        angle = 2.0 * np.pi * i / samples
+        i_r = int(np.floor(r + radius * np.sin(angle) + 0.5))
+        i_c = int(np.floor(c + radius * np.cos(angle) + 0.5))
+        d_r, d_c = float(i_r - r), float(i_c - c)
+        gap = d_r * d_r + d_c * d_c
+        if gap == 0 or gap >= best or not _obstacle_at(obstacle, i_r, i_c):
+            continue
+        if opposite and d_r * u_r + d_c * u_c > -0.9 * np.sqrt(gap):
+            continue
+        best, b_r, b_c = gap, d_r, d_c
+    return best < 1e300, b_r, b_c
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def between_wall_ends(obstacle, distance, cells, length, side):
     """Which of ``cells`` lie between two wall ends in line with them: the jambs of an opening.
@@ -461,7 +482,7 @@ def between_wall_ends(obstacle, distance, cells, length, side):
     -------
     ndarray of bool, shape (len(cells),)
     """
-    height, width = obstacle.shape
+    width = obstacle.shape[1]
     out = np.zeros(cells.shape[0], dtype=np.bool_)
     for k in prange(cells.shape[0]):
         cell = cells[k]
@@ -470,36 +491,16 @@ def between_wall_ends(obstacle, distance, cells, length, side):
         r, c = cell // width, cell % width
         radius = distance[r, c] + 1.5
         samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
-        best = 1e300
-        b_r, b_c = 0.0, 0.0
-        for i in range(samples):
-            angle = 2.0 * np.pi * i / samples
-            q_r, q_c = r + radius * np.sin(angle), c + radius * np.cos(angle)
-            i_r, i_c = int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))
-            if _obstacle_at(obstacle, i_r, i_c):
-                gap = (i_r - r) ** 2 + (i_c - c) ** 2
-                if gap < best:
-                    best, b_r, b_c = gap, float(i_r - r), float(i_c - c)
-        if best == 1e300 or best == 0:
+        found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples, 0.0, 0.0, False)
+        if not found:
             continue
-        norm = np.sqrt(best)
-        u_r, u_c = b_r / norm, b_c / norm
-        best2 = 1e300
-        o_r, o_c = 0.0, 0.0
-        for i in range(samples):
-            angle = 2.0 * np.pi * i / samples
-            q_r, q_c = r + radius * np.sin(angle), c + radius * np.cos(angle)
-            i_r, i_c = int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))
-            d_r, d_c = float(i_r - r), float(i_c - c)
-            gap = d_r * d_r + d_c * d_c
-            if gap == 0 or d_r * u_r + d_c * u_c > -0.9 * np.sqrt(gap):
-                continue
-            if _obstacle_at(obstacle, i_r, i_c) and gap < best2:
-                best2, o_r, o_c = gap, d_r, d_c
-        if best2 == 1e300:
+        norm = np.sqrt(a_r * a_r + a_c * a_c)
+        found, b_r, b_c = _nearest_on_ring(obstacle, r, c, radius, samples, a_r / norm,
+                                           a_c / norm, True)
+        if not found:
             continue
-        norm2 = np.sqrt(best2)
-        out[k] = (_wall_end(obstacle, r + b_r, c + b_c, u_r, u_c, length, side)
-                  and _wall_end(obstacle, r + o_r, c + o_c, o_r / norm2, o_c / norm2,
+        norm_b = np.sqrt(b_r * b_r + b_c * b_c)
+        out[k] = (_wall_end(obstacle, r + a_r, c + a_c, a_r / norm, a_c / norm, length, side)
+                  and _wall_end(obstacle, r + b_r, c + b_c, b_r / norm_b, b_c / norm_b,
                                 length, side))
     return out
