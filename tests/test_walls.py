@@ -400,3 +400,9 @@ def test_wall_ends_are_found_at_a_gap_in_a_wall_and_nowhere_else():
     assert not _saddle_between(corridor, 30, 10, 4.0)  # its end: a wall's face and the edge
     assert not _saddle_between(cells, 0, 0)        # no clearance at all
     assert not _saddle_between(cells, 52, 2)       # beside the outer wall
+
+
+def test_no_wall_ends_where_the_distance_knows_no_obstacle():
+    obstacle = np.zeros((30, 30), dtype=bool)
+    distance = np.full((30, 30), np.inf)
+    assert not between_wall_ends(obstacle, distance, np.array([465, -1]), 4.0, 4.0).any()

@@ -490,6 +490,8 @@ def between_wall_ends(obstacle, distance, cells, length, side):
             continue
         r, c = cell // width, cell % width
         radius = distance[r, c] + 1.5
+        if not np.isfinite(radius):
+            continue  # no obstacle anywhere to end a wall (a caller's distance without edges)
         samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
         found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples, 0.0, 0.0, False)
         if not found:
