@@ -113,8 +113,9 @@ NARROWINGS = True
 #: by the fusion ratio (for the ablation).
 WALL_ENDS = True
 #: The scale of a wall's end, metres: it runs on at least this far in line with the opening,
-#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.2 to
-#: 0.5 give the same regions on the benchmark and the drawn floors of ``make scenes``.
+#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.14 to
+#: 0.3 give the same regions on the benchmark and on the drawn floors of ``make scenes`` but one
+#: (a 4.5 m gap in a 5 m wall, whose 0.25 m ends count below 0.2); at 0.5 a 4 m gap's do not.
 WALL_END = 0.2
 
 
