@@ -28,7 +28,8 @@ def check_resolution(resolution, name="resolution", path=None):
     """Raise :class:`segmap.errors.SegmapError` (about ``path``, when given) unless
     ``resolution`` is a cell size in metres within :data:`RESOLUTION_RANGE`; return it as a
     float."""
-    real = not isinstance(resolution, bool) and isinstance(resolution, (int, float, np.number))
+    real = (not isinstance(resolution, (bool, np.bool_))
+            and isinstance(resolution, (int, float, np.integer, np.floating)))
     if not (real and math.isfinite(resolution) and resolution > 0):
         raise SegmapError(f"{name} must be a finite number above 0, got {resolution!r}", path)
     low, high = RESOLUTION_RANGE

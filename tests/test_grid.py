@@ -138,3 +138,12 @@ def test_the_ends_of_the_resolution_range_are_maps():
 
     for resolution in RESOLUTION_RANGE:
         assert check_resolution(resolution) == resolution
+
+
+@pytest.mark.parametrize("resolution", [np.complex128(0.05), True, "0.05", None])
+def test_a_resolution_that_is_no_real_number_is_refused(resolution):
+    from segmap.errors import SegmapError
+    from segmap.grid import check_resolution
+
+    with pytest.raises(SegmapError, match="must be a finite number above 0"):
+        check_resolution(resolution)
