@@ -164,14 +164,16 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
+    fusing = params.fusion_ratio is not None and n_basins > 1
     by_furniture = furniture is not None and fusion.FURNITURE_PASSAGE is not None
     by_walls = (walls is not None and fusion.NARROWINGS and fusion.FURNITURE_PASSAGE is not None
                 and params.convex_fusion_below is not None)
     by_wall_ends = walls is not None and fusion.WALL_ENDS
+    # The saddles' cells are for the fusion's rules only; without fusion no rule asks.
     adjacency = label_adjacency(basin_labels, distance,
-                                with_cells=by_furniture or by_walls or by_wall_ends)
+                                with_cells=fusing and (by_furniture or by_walls or by_wall_ends))
     pairs, counts, saddles = adjacency[:3]
-    if params.fusion_ratio is not None and n_basins > 1:
+    if fusing:
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
         convexity = None
