@@ -199,7 +199,8 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
         wall_ends = None
         if by_wall_ends:
             scale = fusion.WALL_END / grid.resolution
-            wall_ends = between_wall_ends(walls, distance, adjacency[3], scale, scale)
+            wall_ends = between_wall_ends(walls, distance, basin_labels, pairs, adjacency[3],
+                                          scale, scale)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE,
                        saddle_cells=adjacency[3] if len(adjacency) > 3 else None,

@@ -66,11 +66,14 @@ figures do not change; on real deployments the pieces of corridors join.
 A wall with a wide gap keeps its rooms apart. Two rooms whose wall is open
 along most of its length score as one space, and their union is as convex.
 But the wall's two ends stand on either side of the gap, in line with it:
-where a border's saddle lies between two thin walls that end there and run
-on away from it (:data:`WALL_ENDS`), the border is never fused, unless
-furniture bounds it. On the shared benchmark half the kernel puts 129
-borders between wall ends, all true room boundaries and all doors kept apart
-already, so the benchmark figures do not change.
+where a border lies across an opening between two thin walls that end there
+and run on in line with it, and the opening parts the border's two basins
+(:data:`WALL_ENDS`), the border is never fused, unless furniture bounds it.
+That also keeps a bay open onto a corridor along most of its front apart
+from it, though the mean-shift puts their border a little inside the bay.
+On the shared benchmark half the kernel puts 99 borders across such
+openings, 96 of them true room boundaries, and none changes a region, so
+the benchmark figures do not change.
 """
 
 import functools
@@ -107,15 +110,17 @@ PASSAGES_LEAD_ON = True
 #: which no wall line runs near the border's saddle fuse from :data:`FURNITURE_PASSAGE` up.
 #: False keeps them to the fusion ratio (for the ablation).
 NARROWINGS = True
-#: An opening between two wall ends is a room boundary, however wide: a border whose saddle lies
-#: between two thin walls that end there and run on in line with it, away from it (a wall with
-#: a wide gap; :func:`segmap.kernels.walls.between_wall_ends`), is never fused. False judges it
-#: by the fusion ratio (for the ablation).
+#: An opening between two wall ends is a room boundary, however wide: a border that lies across an
+#: opening between two thin walls that end there and run on in line with it, away from it, where
+#: the opening parts the border's two basins (a wall with a wide gap, a bay open along most of its
+#: front; :func:`segmap.kernels.walls.between_wall_ends`), is never fused. False judges it by the
+#: fusion ratio (for the ablation).
 WALL_ENDS = True
 #: The scale of a wall's end, metres: it runs on at least this far in line with the opening,
-#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.14 to
-#: 0.3 give the same regions on the benchmark and on the drawn floors of ``make scenes`` but one
-#: (a 4.5 m gap in a 5 m wall, whose 0.25 m ends count below 0.2); at 0.5 a 4 m gap's do not.
+#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.14 and
+#: 0.2 give the same regions on the drawn floors of ``make scenes``; at 0.1 the side test falls
+#: on 0.1 m walls themselves, from 0.26 the 0.3 m stubs of bays open along 80 % of their front are
+#: too short, at 0.5 a 4 m gap's 0.5 m ends. 0.14 to 0.3 give the same labels on the benchmark.
 WALL_END = 0.2
 
 
@@ -273,7 +278,7 @@ def fuse_by_saddle(partition, pairs, saddles, side_peaks, ratio, convexity=None,
         are pieces of one passage that narrows at their border's saddle
         ``cell`` (no doorway); such a pair fuses from ``furniture_ratio`` up.
     wall_ends : ndarray of bool, shape (len(pairs),), optional
-        The borders whose saddle lies between two wall ends (:data:`WALL_ENDS`): never fused,
+        The borders across an opening between two wall ends (:data:`WALL_ENDS`): never fused,
         unless furniture bounds them. A fused border is such a border when the one of its parts
         with the larger saddle is (either, on a tie).
 

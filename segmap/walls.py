@@ -56,10 +56,10 @@ The cue does serve the other way round: where no wall line runs between two
 pieces of a passage near their border, the border is no doorway, however
 much the passage narrows there. :class:`WallLinesNear` asks that of the
 lines in a window around the border's saddle, for
-:data:`segmap.fusion.NARROWINGS`. And where a border's saddle lies between
-two ends of thin walls in line with it, the opening is a room boundary
-however wide (:data:`segmap.fusion.WALL_ENDS`); that needs no lines, only
-the obstacles around the saddle
+:data:`segmap.fusion.NARROWINGS`. And where a border lies across an opening
+between two ends of thin walls in line with it, the opening is a room
+boundary however wide (:data:`segmap.fusion.WALL_ENDS`); that needs no
+lines, only the obstacles around the saddle
 (:func:`segmap.kernels.walls.between_wall_ends`), so it is asked of every
 border at once.
 """

@@ -44,9 +44,15 @@ def square_ring(width):
     return _grid(cells)
 
 
-def test_a_room_behind_a_wide_opening_stays_apart_from_the_hall():
+def test_a_room_behind_a_wide_opening_stays_apart_from_the_hall(monkeypatch):
     grid = hall_and_room()
     hall, room = (85, 100), (85, 270)
+    with_test = segment(grid, Params())
+    assert with_test.labels[hall] != with_test.labels[room]
+    # The opening lies between the ends of its wall, which keep the room apart on their own.
+    without = segment(grid, NO_CONVEXITY)
+    assert without.labels[hall] != without.labels[room]
+    monkeypatch.setattr(fusion, "WALL_ENDS", False)
     with_test = segment(grid, Params())
     without = segment(grid, NO_CONVEXITY)
     assert with_test.labels[hall] != with_test.labels[room]

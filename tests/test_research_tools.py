@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
+from segmap import fusion
 from segmap.api import segment
 from segmap.grid import FREE
 from segmap.params import resolve_params
@@ -65,3 +66,14 @@ def test_a_drawn_floor_of_separate_rooms_scores_as_the_benchmark_does():
     regions, recall, precision = scenes.score(scenes.wall_gap(3.0), PARAMS)
     assert regions == 2
     assert recall > 0.95 and precision > 0.95
+
+
+def test_bays_open_along_most_of_their_front_keep_apart_from_the_corridor(monkeypatch):
+    # Eight bays open onto a corridor along 80 % of their width: the stubs of their front wall
+    # end on either side of each opening (segmap.fusion.WALL_ENDS), so nine rooms as drawn.
+    floor = scenes.bays(0.8)
+    regions, recall, precision = scenes.score(floor, PARAMS)
+    assert regions == floor.n_rooms
+    assert precision > 0.95
+    monkeypatch.setattr(fusion, "WALL_ENDS", False)
+    assert scenes.score(floor, PARAMS)[0] < floor.n_rooms

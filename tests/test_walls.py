@@ -376,11 +376,21 @@ def test_side_counts_are_sorted_by_piece_label_and_side():
     assert set(np.unique(counts[:, 2]).tolist()) <= {0, 1} and (counts[:, 3] > 0).all()
 
 
-def _saddle_between(cells, row, col, scale=4.0):
+def _saddle_between(cells, row, col, labels=None, scale=4.0):
+    # Whether the border of basins 0 and 1 whose saddle is (row, col) lies between wall ends;
+    # ``labels`` defaults to the free space split into basin 0 left of ``col`` and 1 from it.
     obstacle = cells == OCCUPIED
     distance = distance_to_false(~obstacle)
-    return bool(between_wall_ends(obstacle, distance, np.array([row * cells.shape[1] + col]),
-                                  scale, scale)[0])
+    if labels is None:
+        labels = np.where(np.arange(cells.shape[1]) < col, 0, 1) * np.ones_like(cells, np.int32)
+    labels = np.where(obstacle, -1, labels).astype(np.int32)
+    return bool(between_wall_ends(obstacle, distance, labels, np.array([[0, 1]]),
+                                  np.array([row * cells.shape[1] + col]), scale, scale)[0])
+
+
+def _rooms_by_rows(shape, first_row):
+    # Basin 0 above ``first_row``, 1 from it down.
+    return np.where(np.arange(shape[0])[:, None] < first_row, 0, 1) * np.ones(shape, np.int32)
 
 
 def test_wall_ends_are_found_at_a_gap_in_a_wall_and_nowhere_else():
@@ -397,12 +407,62 @@ def test_wall_ends_are_found_at_a_gap_in_a_wall_and_nowhere_else():
     corridor[:18, 60:140] = FREE
     corridor[:18, 100:102] = OCCUPIED
     assert not _saddle_between(corridor, 30, 101)  # a cut across it at the partition
-    assert not _saddle_between(corridor, 30, 10, 4.0)  # its end: a wall's face and the edge
+    assert not _saddle_between(corridor, 30, 10)   # its end: a wall's face and the edge
     assert not _saddle_between(cells, 0, 0)        # no clearance at all
     assert not _saddle_between(cells, 52, 2)       # beside the outer wall
+
+
+def test_a_gap_between_wall_ends_is_no_boundary_where_it_does_not_part_the_two_basins():
+    cells = np.full((104, 204), FREE, dtype=np.uint8)
+    cells[:2] = cells[-2:] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    cells[:, 101:103] = OCCUPIED
+    cells[22:82, 101:103] = FREE
+    # Both sides of the gap in one basin, the other basin below it: the gap parts neither.
+    assert not _saddle_between(cells, 52, 101, _rooms_by_rows(cells.shape, 90))
+
+
+def _bays_and_corridor(open_share):
+    # Three 3 m x 4 m bays above a 2 m corridor, each open onto it along ``open_share`` of its
+    # front: 0.1 m walls, and the rest of the front a stub on either side of each partition.
+    cells = np.full((124, 184), OCCUPIED, dtype=np.uint8)
+    cells[2:122, 2:182] = FREE
+    for k in (1, 2):
+        cells[2:82, 60 * k:60 * k + 2] = OCCUPIED
+    cells[81:83, 2:182] = OCCUPIED
+    stub = round(60 * (1 - open_share) / 2)
+    for k in range(3):
+        cells[81:83, 60 * k + stub + 2:60 * (k + 1) - stub] = FREE
+    return cells
+
+
+def test_a_bay_open_along_most_of_its_front_is_between_wall_ends():
+    cells = _bays_and_corridor(0.8)
+    # The bay's border with the corridor lies a little inside the bay, off the line of its
+    # front (where the mean-shift puts it): the stubs' ends still part the bay from the corridor.
+    assert _saddle_between(cells, 72, 91, _rooms_by_rows(cells.shape, 73))
+    # Two pieces of the corridor in front of two bays: the cut runs across the corridor under
+    # a partition's end, whose stubs end no opening between the pieces.
+    assert not _saddle_between(cells, 102, 61)
+
+
+def test_a_door_beside_a_cut_across_a_corridor_does_not_part_the_corridor():
+    cells = np.full((104, 204), OCCUPIED, dtype=np.uint8)
+    cells[60:100, 2:202] = FREE                     # a 2 m corridor
+    cells[2:58, 2:202] = FREE                       # a room along it, behind a wall
+    cells[58:60, 92:110] = FREE                     # the room's 0.9 m door
+    # Seen from a point below the door its nearer jamb is the nearest obstacle, and the other
+    # jamb lies across the door in line: the door parts the room from the corridor ...
+    assert _saddle_between(cells, 70, 101, _rooms_by_rows(cells.shape, 59))
+    # ... but not the corridor's two pieces, meeting under it.
+    labels = np.where(np.arange(204) < 101, 0, 1) * np.ones((104, 204), np.int32)
+    labels[:59] = 2
+    assert not _saddle_between(cells, 70, 101, labels)
 
 
 def test_no_wall_ends_where_the_distance_knows_no_obstacle():
     obstacle = np.zeros((30, 30), dtype=bool)
     distance = np.full((30, 30), np.inf)
-    assert not between_wall_ends(obstacle, distance, np.array([465, -1]), 4.0, 4.0).any()
+    labels = np.zeros((30, 30), dtype=np.int32)
+    assert not between_wall_ends(obstacle, distance, labels, np.array([[0, 1], [0, 1]]),
+                                 np.array([465, -1]), 4.0, 4.0).any()

@@ -447,10 +447,9 @@ def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
 
 
 @njit(cache=True, nogil=True)
-def _nearest_on_ring(obstacle, r, c, radius, samples, u_r, u_c, opposite):
+def _nearest_on_ring(obstacle, r, c, radius, samples):
     # The obstacle cell nearest to (r, c) among ``samples`` points of the ring of ``radius``
-    # around it, as an offset; with ``opposite``, only in directions within 26 degrees of the
-    # reverse of (u_r, u_c). Returns (found, d_r, d_c).
+    # around it, as an offset. Returns (found, d_r, d_c).
     best = 1e300
     b_r, b_c = 0.0, 0.0
     for i in range(samples):
@@ -461,22 +460,109 @@ def _nearest_on_ring(obstacle, r, c, radius, samples, u_r, u_c, opposite):
         gap = d_r * d_r + d_c * d_c
         if gap == 0 or gap >= best or not _obstacle_at(obstacle, i_r, i_c):
             continue
-        if opposite and d_r * u_r + d_c * u_c > -0.9 * np.sqrt(gap):
-            continue
         best, b_r, b_c = gap, d_r, d_c
     return best < 1e300, b_r, b_c
 
 
-@njit(cache=True, parallel=True, nogil=True)
-def between_wall_ends(obstacle, distance, cells, length, side):
-    """Which of ``cells`` lie between two wall ends in line with them: the jambs of an opening.
+#: Directions tried for a wall's axis (over half a turn: 2.8 degrees apart).
+_AXES = 64
+#: How far a scan across an opening strays to either side per step (tan of 3 degrees).
+_CONE = 0.05
 
-    For each cell (flat index; -1 for none) the obstacle nearest to it is found on the ring
-    just beyond its clearance (``distance``, cells), and another in the opposite direction
-    (within 26 degrees) on the same ring; the cell lies between wall ends when both are ends of
-    thin walls that run on away from it (:func:`_wall_end`, ``length`` and ``side`` in cells).
-    A saddle between two such jambs is an opening in a wall, however wide; a saddle between two
-    wall faces (a cut across a corridor) or a wall's end and a face (a corner) is not.
+
+@njit(cache=True, nogil=True)
+def _run(obstacle, r, c, u_r, u_c, reach):
+    # How many steps along (u_r, u_c) from (r, c) stay on obstacle cells, up to ``reach``.
+    for t in range(1, reach + 1):
+        if not _obstacle_at(obstacle, int(np.floor(r + t * u_r + 0.5)),
+                            int(np.floor(c + t * u_c + 0.5))):
+            return t - 1
+    return reach
+
+
+@njit(cache=True, nogil=True)
+def _wall_tip(obstacle, r, c, reach):
+    # The end of the wall through the obstacle cell (r, c). Its axis is the middle of the
+    # directions (of _AXES) in which the obstacle runs farthest through the cell: a wall a few
+    # cells thick holds a line tilted a little as long as one along it, so the first best would
+    # stray. The end is the nearer of the two places along the axis where the obstacle stops.
+    # Returns (found, tip_r, tip_c, u_r, u_c), u pointing from the wall out of its end.
+    totals = np.empty(_AXES, dtype=np.int64)
+    for i in range(_AXES):
+        angle = np.pi * i / _AXES
+        u_r, u_c = np.sin(angle), np.cos(angle)
+        totals[i] = (_run(obstacle, r, c, u_r, u_c, reach)
+                     + _run(obstacle, r, c, -u_r, -u_c, reach))
+    best = totals.max()
+    # Doubled angles average directions without a seam at half a turn.
+    s, k = 0.0, 0.0
+    for i in range(_AXES):
+        if totals[i] == best:
+            s += np.sin(2.0 * np.pi * i / _AXES)
+            k += np.cos(2.0 * np.pi * i / _AXES)
+    angle = 0.5 * np.arctan2(s, k)
+    u_r, u_c = np.sin(angle), np.cos(angle)
+    ahead = _run(obstacle, r, c, u_r, u_c, reach)
+    behind = _run(obstacle, r, c, -u_r, -u_c, reach)
+    if ahead > behind:
+        ahead, u_r, u_c = behind, -u_r, -u_c
+    if ahead >= reach:
+        return False, 0.0, 0.0, 0.0, 0.0  # no end within reach: a face, not a wall's end
+    return True, r + ahead * u_r, c + ahead * u_c, u_r, u_c
+
+
+@njit(cache=True, nogil=True)
+def _across(obstacle, r, c, u_r, u_c, max_steps):
+    # The first obstacle cell beyond (r, c) along (u_r, u_c), within a cone of _CONE on either
+    # side (a wall's direction is known to a degree or two). Returns (found, q_r, q_c).
+    n_r, n_c = -u_c, u_r
+    for t in range(1, max_steps + 1):
+        spread = int(t * _CONE)
+        for k in range(spread + 1):
+            for sign in (1.0, -1.0):
+                q_r = int(np.floor(r + t * u_r + sign * k * n_r + 0.5))
+                q_c = int(np.floor(c + t * u_c + sign * k * n_c + 0.5))
+                if _obstacle_at(obstacle, q_r, q_c):
+                    return True, float(q_r), float(q_c)
+                if k == 0:
+                    break
+    return False, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def _label_at(labels, r, c):
+    height, width = labels.shape
+    i_r, i_c = int(np.floor(r + 0.5)), int(np.floor(c + 0.5))
+    if 0 <= i_r < height and 0 <= i_c < width:
+        return labels[i_r, i_c]
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _segment_gap(p_r, p_c, a_r, a_c, b_r, b_c):
+    # Distance from the point p to the segment from a to b.
+    d_r, d_c = b_r - a_r, b_c - a_c
+    span = d_r * d_r + d_c * d_c
+    t = 0.0 if span == 0 else min(1.0, max(0.0, ((p_r - a_r) * d_r + (p_c - a_c) * d_c) / span))
+    return np.hypot(p_r - a_r - t * d_r, p_c - a_c - t * d_c)
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
+    """Which borders lie across an opening between two wall ends in line: the jambs of an opening.
+
+    For each border (its saddle's flat index in ``cells``, -1 for none; its two basins in
+    ``pairs``, their labels in ``labels``) the obstacle nearest to the saddle is found on the
+    ring just beyond its clearance (``distance``, cells), and the end of the wall it belongs
+    to; from that end the opening is crossed along the wall's line to the next obstacle. The
+    border lies across an opening between wall ends when both are ends of thin walls that run
+    on in line with the opening, away from it (:func:`_wall_end`, ``length`` and ``side`` in
+    cells), the saddle lies within its clearance of the opening, and the opening separates the
+    two basins: half its width to either side of its middle lies one basin and the other. A
+    border across such an opening is a room boundary, however wide (a wall with a wide gap, a
+    bay open onto a corridor along most of its front); a cut across a corridor (walls' faces
+    run across the line), a corner (one end), a door in the corridor's side wall beside a cut
+    (the door does not separate the corridor's two pieces) are not.
 
     Returns
     -------
@@ -484,25 +570,39 @@ def between_wall_ends(obstacle, distance, cells, length, side):
     """
     width = obstacle.shape[1]
     out = np.zeros(cells.shape[0], dtype=np.bool_)
+    reach = int(np.ceil(2.5 * length))
     for k in prange(cells.shape[0]):
         cell = cells[k]
         if cell < 0:
             continue
         r, c = cell // width, cell % width
-        radius = distance[r, c] + 1.5
-        if not np.isfinite(radius):
+        clearance = distance[r, c]
+        if not np.isfinite(clearance):
             continue  # no obstacle anywhere to end a wall (a caller's distance without edges)
+        radius = clearance + 1.5
         samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
-        found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples, 0.0, 0.0, False)
+        found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples)
         if not found:
             continue
-        norm = np.sqrt(a_r * a_r + a_c * a_c)
-        found, b_r, b_c = _nearest_on_ring(obstacle, r, c, radius, samples, a_r / norm,
-                                           a_c / norm, True)
+        found, t_r, t_c, u_r, u_c = _wall_tip(obstacle, r + a_r, c + a_c, reach)
         if not found:
             continue
-        norm_b = np.sqrt(b_r * b_r + b_c * b_c)
-        out[k] = (_wall_end(obstacle, r + a_r, c + a_c, a_r / norm, a_c / norm, length, side)
-                  and _wall_end(obstacle, r + b_r, c + b_c, b_r / norm_b, b_c / norm_b,
-                                length, side))
+        found, q_r, q_c = _across(obstacle, t_r, t_c, u_r, u_c,
+                                  int(np.ceil(2.5 * radius)) + 2)
+        if not found:
+            continue
+        d_r, d_c = q_r - t_r, q_c - t_c
+        span = np.hypot(d_r, d_c)
+        if span < clearance or _segment_gap(r, c, t_r, t_c, q_r, q_c) > clearance:
+            continue
+        d_r, d_c = d_r / span, d_c / span
+        if not (_wall_end(obstacle, q_r, q_c, d_r, d_c, length, side)
+                and _wall_end(obstacle, t_r, t_c, -d_r, -d_c, length, side)):
+            continue
+        m_r, m_c = (t_r + q_r) / 2, (t_c + q_c) / 2
+        half = span / 2
+        one = _label_at(labels, m_r - half * d_c, m_c + half * d_r)
+        other = _label_at(labels, m_r + half * d_c, m_c - half * d_r)
+        out[k] = ((one == pairs[k, 0] and other == pairs[k, 1])
+                  or (one == pairs[k, 1] and other == pairs[k, 0]))
     return out
