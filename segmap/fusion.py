@@ -71,8 +71,8 @@ and run on in line with it, and the opening parts the border's two basins
 (:data:`WALL_ENDS`), the border is never fused, unless furniture bounds it.
 That also keeps a bay open onto a corridor along most of its front apart
 from it, though the mean-shift puts their border a little inside the bay.
-On the shared benchmark half the kernel puts 99 borders across such
-openings, 96 of them true room boundaries, and none changes a region, so
+On the shared benchmark half the kernel puts 212 borders across such
+openings, 208 of them true room boundaries, and none changes a region, so
 the benchmark figures do not change.
 """
 
@@ -117,10 +117,10 @@ NARROWINGS = True
 #: fusion ratio (for the ablation).
 WALL_ENDS = True
 #: The scale of a wall's end, metres: it runs on at least this far in line with the opening,
-#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.14 and
-#: 0.2 give the same regions on the drawn floors of ``make scenes``; at 0.1 the side test falls
-#: on 0.1 m walls themselves, from 0.26 the 0.3 m stubs of bays open along 80 % of their front are
-#: too short, at 0.5 a 4 m gap's 0.5 m ends. 0.14 to 0.3 give the same labels on the benchmark.
+#: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.1 to 0.2
+#: give the same regions on the drawn floors of ``make scenes``; from 0.26 the 0.3 m stubs of bays
+#: open along 80 % of their front and a 4.5 m gap's 0.25 m ends are too short, at 0.5 a 4 m gap's
+#: 0.5 m ends. 0.1 to 0.3 give the same labels on the benchmark, real and ROS maps.
 WALL_END = 0.2
 
 

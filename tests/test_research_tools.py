@@ -77,3 +77,11 @@ def test_bays_open_along_most_of_their_front_keep_apart_from_the_corridor(monkey
     assert precision > 0.95
     monkeypatch.setattr(fusion, "WALL_ENDS", False)
     assert scenes.score(floor, PARAMS)[0] < floor.n_rooms
+
+
+def test_a_gap_of_nine_tenths_of_a_wall_keeps_its_two_rooms():
+    # 4.5 m of a 5 m wall open: the wall's ends are 0.25 m stubs on the outer walls, whose rays
+    # tilt the first estimate of their axis (segmap.kernels.walls._wall_tips).
+    regions, recall, precision = scenes.score(scenes.wall_gap(4.5), PARAMS)
+    assert regions == 2
+    assert recall > 0.95 and precision > 0.95

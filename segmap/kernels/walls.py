@@ -481,12 +481,10 @@ def _run(obstacle, r, c, u_r, u_c, reach):
 
 
 @njit(cache=True, nogil=True)
-def _wall_tip(obstacle, r, c, reach):
-    # The end of the wall through the obstacle cell (r, c). Its axis is the middle of the
-    # directions (of _AXES) in which the obstacle runs farthest through the cell: a wall a few
-    # cells thick holds a line tilted a little as long as one along it, so the first best would
-    # stray. The end is the nearer of the two places along the axis where the obstacle stops.
-    # Returns (found, tip_r, tip_c, u_r, u_c), u pointing from the wall out of its end.
+def _axis_through(obstacle, r, c, reach):
+    # The middle of the directions (of _AXES) in which the obstacle runs farthest through
+    # (r, c), both ways together: a wall a few cells thick holds lines tilted a little as long
+    # as one along it, all of them, where it meets another wall behind its end.
     totals = np.empty(_AXES, dtype=np.int64)
     for i in range(_AXES):
         angle = np.pi * i / _AXES
@@ -501,14 +499,45 @@ def _wall_tip(obstacle, r, c, reach):
             s += np.sin(2.0 * np.pi * i / _AXES)
             k += np.cos(2.0 * np.pi * i / _AXES)
     angle = 0.5 * np.arctan2(s, k)
-    u_r, u_c = np.sin(angle), np.cos(angle)
+    return np.sin(angle), np.cos(angle)
+
+
+@njit(cache=True, nogil=True)
+def _end_along(obstacle, r, c, u_r, u_c, reach):
+    # The nearer of the two places along the axis (u_r, u_c) through (r, c) where the obstacle
+    # stops. Returns (found, end_r, end_c, u_r, u_c), u pointing out of the wall's end; not
+    # found where it runs on both ways beyond ``reach`` (a face, not a wall's end).
     ahead = _run(obstacle, r, c, u_r, u_c, reach)
     behind = _run(obstacle, r, c, -u_r, -u_c, reach)
     if ahead > behind:
         ahead, u_r, u_c = behind, -u_r, -u_c
     if ahead >= reach:
-        return False, 0.0, 0.0, 0.0, 0.0  # no end within reach: a face, not a wall's end
+        return False, 0.0, 0.0, 0.0, 0.0
     return True, r + ahead * u_r, c + ahead * u_c, u_r, u_c
+
+
+@njit(cache=True, nogil=True)
+def _wall_tips(obstacle, r, c, reach):
+    # The end of the wall through the obstacle cell (r, c) and the wall's axis there, two ways.
+    # Seen from a cell at the edge of a wall's thickness the tied directions lean to the far
+    # side; seen from the middle of the wall's end they lie evenly about its axis, unless the
+    # wall meets another behind its end, whose side the rays then lean to. So: a first axis and
+    # end from (r, c), then the axis and end from the middle of the wall's width at that end.
+    # Returns (found, first, found, second), each (tip_r, tip_c, u_r, u_c), u pointing from the
+    # wall out of its end.
+    u_r, u_c = _axis_through(obstacle, r, c, reach)
+    first = _end_along(obstacle, r, c, u_r, u_c, reach)
+    if not first[0]:
+        return False, (0.0, 0.0, 0.0, 0.0), False, (0.0, 0.0, 0.0, 0.0)
+    _, t_r, t_c, u_r, u_c = first
+    n_r, n_c = -u_c, u_r
+    shift = 0.5 * (_run(obstacle, t_r, t_c, n_r, n_c, reach)
+                   - _run(obstacle, t_r, t_c, -n_r, -n_c, reach))
+    m_r, m_c = t_r + shift * n_r, t_c + shift * n_c
+    v_r, v_c = _axis_through(obstacle, m_r, m_c, reach)
+    second = _end_along(obstacle, m_r, m_c, v_r, v_c, reach)
+    return (True, (t_r, t_c, u_r, u_c), second[0],
+            (second[1], second[2], second[3], second[4]))
 
 
 @njit(cache=True, nogil=True)
@@ -547,6 +576,30 @@ def _segment_gap(p_r, p_c, a_r, a_c, b_r, b_c):
     return np.hypot(p_r - a_r - t * d_r, p_c - a_c - t * d_c)
 
 
+@njit(cache=True, nogil=True)
+def _opening_parts(obstacle, labels, r, c, clearance, tip, length, side, pair):
+    # Whether the opening from the wall's end ``tip`` (tip_r, tip_c, u_r, u_c) across to the
+    # next obstacle along the wall's line lies between two wall ends in line, within the
+    # saddle's (r, c) clearance of it, and parts the basins of ``pair``.
+    t_r, t_c, u_r, u_c = tip
+    found, q_r, q_c = _across(obstacle, t_r, t_c, u_r, u_c, int(np.ceil(2.5 * clearance)) + 6)
+    if not found:
+        return False
+    d_r, d_c = q_r - t_r, q_c - t_c
+    span = np.hypot(d_r, d_c)
+    if span < clearance or _segment_gap(r, c, t_r, t_c, q_r, q_c) > clearance:
+        return False
+    d_r, d_c = d_r / span, d_c / span
+    if not (_wall_end(obstacle, q_r, q_c, d_r, d_c, length, side)
+            and _wall_end(obstacle, t_r, t_c, -d_r, -d_c, length, side)):
+        return False
+    m_r, m_c = (t_r + q_r) / 2, (t_c + q_c) / 2
+    half = span / 2
+    one = _label_at(labels, m_r - half * d_c, m_c + half * d_r)
+    other = _label_at(labels, m_r + half * d_c, m_c - half * d_r)
+    return (one == pair[0] and other == pair[1]) or (one == pair[1] and other == pair[0])
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
     """Which borders lie across an opening between two wall ends in line: the jambs of an opening.
@@ -554,7 +607,9 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
     For each border (its saddle's flat index in ``cells``, -1 for none; its two basins in
     ``pairs``, their labels in ``labels``) the obstacle nearest to the saddle is found on the
     ring just beyond its clearance (``distance``, cells), and the end of the wall it belongs
-    to; from that end the opening is crossed along the wall's line to the next obstacle. The
+    to (:func:`_wall_tips`: the wall's axis from that obstacle, and again from the middle of
+    the wall's end, since either may lean where walls meet); from that end the opening is
+    crossed along the wall's line to the next obstacle (:func:`_across`). The
     border lies across an opening between wall ends when both are ends of thin walls that run
     on in line with the opening, away from it (:func:`_wall_end`, ``length`` and ``side`` in
     cells), the saddle lies within its clearance of the opening, and the opening separates the
@@ -584,25 +639,11 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
         found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples)
         if not found:
             continue
-        found, t_r, t_c, u_r, u_c = _wall_tip(obstacle, r + a_r, c + a_c, reach)
+        found, first, again, second = _wall_tips(obstacle, r + a_r, c + a_c, reach)
         if not found:
             continue
-        found, q_r, q_c = _across(obstacle, t_r, t_c, u_r, u_c,
-                                  int(np.ceil(2.5 * radius)) + 2)
-        if not found:
-            continue
-        d_r, d_c = q_r - t_r, q_c - t_c
-        span = np.hypot(d_r, d_c)
-        if span < clearance or _segment_gap(r, c, t_r, t_c, q_r, q_c) > clearance:
-            continue
-        d_r, d_c = d_r / span, d_c / span
-        if not (_wall_end(obstacle, q_r, q_c, d_r, d_c, length, side)
-                and _wall_end(obstacle, t_r, t_c, -d_r, -d_c, length, side)):
-            continue
-        m_r, m_c = (t_r + q_r) / 2, (t_c + q_c) / 2
-        half = span / 2
-        one = _label_at(labels, m_r - half * d_c, m_c + half * d_r)
-        other = _label_at(labels, m_r + half * d_c, m_c - half * d_r)
-        out[k] = ((one == pairs[k, 0] and other == pairs[k, 1])
-                  or (one == pairs[k, 1] and other == pairs[k, 0]))
+        out[k] = (_opening_parts(obstacle, labels, r, c, clearance, first, length, side,
+                                 pairs[k])
+                  or (again and _opening_parts(obstacle, labels, r, c, clearance, second,
+                                               length, side, pairs[k])))
     return out
