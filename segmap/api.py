@@ -8,7 +8,7 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
 from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
-from .kernels.walls import between_wall_ends
+from .kernels.walls import between_wall_ends, borders_onto_openings
 from .furniture import label_furniture
 from . import fusion
 from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
@@ -160,7 +160,10 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
 
     Returns
     -------
-    Partition
+    partition : Partition
+    openings : tuple of ndarray
+        The borders kept apart between wall ends: their basins (n, 2) and openings (n, 4), for
+        :func:`segmap.kernels.walls.borders_onto_openings`.
     """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
@@ -199,8 +202,8 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
         wall_ends = None
         if by_wall_ends:
             scale = fusion.WALL_END / grid.resolution
-            wall_ends = between_wall_ends(walls, distance, basin_labels, pairs, adjacency[3],
-                                          scale, scale)
+            wall_ends, openings = between_wall_ends(walls, distance, basin_labels, pairs,
+                                                    adjacency[3], scale, scale)
         fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE,
                        saddle_cells=adjacency[3] if len(adjacency) > 3 else None,
@@ -208,14 +211,23 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     cell_counts = count_labels(basin_labels, n_basins, np.zeros((0, 0), dtype=bool)).astype(float)
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
-    return partition
+    kept = np.zeros(len(pairs), dtype=bool)
+    if fusing and by_wall_ends:
+        roots = partition.roots()
+        kept = wall_ends & (roots[pairs[:, 0]] != roots[pairs[:, 1]])
+    return partition, (pairs[kept], openings[kept] if kept.any() else np.zeros((0, 4)))
+
+
+def _regions_of_basins(partition):
+    """Region (root basin) of each basin, -1 for a dropped one."""
+    roots = partition.roots()
+    return np.where(partition.dropped[roots], -1, roots).astype(np.int32)
 
 
 def _coarse_regions(mean_shift, partition, shape):
     """Region (root basin) of each working cell, -1 for none or a dropped region."""
-    roots = partition.roots()
-    root = np.where(partition.dropped[roots], -1, roots).astype(np.int32)
-    return lookup(root, mean_shift.basin_of_cell.reshape(shape), np.int32(-1))
+    return lookup(_regions_of_basins(partition), mean_shift.basin_of_cell.reshape(shape),
+                  np.int32(-1))
 
 
 def segment(grid, params=None):
@@ -277,8 +289,8 @@ def segment(grid, params=None):
         furniture = freestanding_furniture(working.map_obstacle, grid.resolution,
                                            params.furniture_max_area,
                                            working.outside if params.unknown == "free" else None)
-    partition = group_basins(grid, params, mean_shift, basin_labels, distance, furniture,
-                             working.map_obstacle)
+    partition, openings = group_basins(grid, params, mean_shift, basin_labels, distance,
+                                       furniture, working.map_obstacle)
     lap("merge")
 
     if params.stem_ratio is not None and mean_shift.n_basins > 0:
@@ -302,14 +314,17 @@ def segment(grid, params=None):
                                              distance, params.fill)
             del covered
             lap("fill")
-            partition = group_basins(grid, params, mean_shift, basin_labels, distance,
-                                     furniture, working.map_obstacle)
+            partition, openings = group_basins(grid, params, mean_shift, basin_labels,
+                                               distance, furniture, working.map_obstacle)
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)
             lap("stems")
     del sources, furniture
 
+    if len(openings[0]):
+        # A room kept apart at an opening ends at the opening, not where the basins met.
+        borders_onto_openings(basin_labels, _regions_of_basins(partition), *openings)
     keep_regions_whole(basin_labels, partition, fillable if params.fill else None, distance)
     del fillable
     # The distance paths keep to is to every obstacle, clutter included; computed only now,

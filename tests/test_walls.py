@@ -14,7 +14,7 @@ from segmap.errors import SegmapError
 from segmap.fusion import fuse_by_saddle
 from segmap.grid import FREE, OCCUPIED
 from segmap.kernels.labels import distance_to_false
-from segmap.kernels.walls import between_wall_ends
+from segmap.kernels.walls import between_wall_ends, borders_onto_openings
 from segmap.regions import Partition
 from segmap.walls import (LineSides, WallLinesNear, WallParams, WallTest, border_wall_cells,
                           near_openings, refine_direction, side_counts, snap_borders, wall_lines)
@@ -384,8 +384,10 @@ def _saddle_between(cells, row, col, labels=None, scale=4.0):
     if labels is None:
         labels = np.where(np.arange(cells.shape[1]) < col, 0, 1) * np.ones_like(cells, np.int32)
     labels = np.where(obstacle, -1, labels).astype(np.int32)
-    return bool(between_wall_ends(obstacle, distance, labels, np.array([[0, 1]]),
-                                  np.array([row * cells.shape[1] + col]), scale, scale)[0])
+    between, openings = between_wall_ends(obstacle, distance, labels, np.array([[0, 1]]),
+                                          np.array([row * cells.shape[1] + col]), scale, scale)
+    assert np.isnan(openings[0]).all() != between[0]  # an opening exactly where one is found
+    return bool(between[0])
 
 
 def _rooms_by_rows(shape, first_row):
@@ -446,6 +448,28 @@ def test_a_bay_open_along_most_of_its_front_is_between_wall_ends():
     assert not _saddle_between(cells, 102, 61)
 
 
+def test_a_border_kept_at_an_opening_moves_onto_it():
+    cells = _bays_and_corridor(0.8)
+    obstacle = cells == OCCUPIED
+    # The corridor's basin reaches 0.4 m into the middle bay, as the mean-shift leaves it.
+    labels = np.where(obstacle, -1, _rooms_by_rows(cells.shape, 73)).astype(np.int32)
+    pairs = np.array([[0, 1]])
+    between, openings = between_wall_ends(obstacle, distance_to_false(~obstacle), labels, pairs,
+                                          np.array([72 * cells.shape[1] + 91]), 4.0, 4.0)
+    assert between[0]
+    before = labels.copy()
+    moved = borders_onto_openings(labels, np.array([0, 1], dtype=np.int32), pairs, openings)
+    assert moved > 0
+    assert (labels[73:81, 70:112] == 0).all()       # the bay ends at its front's line
+    assert (labels[84:, :] == before[84:, :]).all()  # the corridor's own side keeps its cells
+    assert (labels[:, :62] == before[:, :62]).all()  # the other bays' fronts are not this one
+    # Regions already one (or gone) are left as they are.
+    again = before.copy()
+    assert borders_onto_openings(again, np.array([0, 0], dtype=np.int32), pairs, openings) == 0
+    assert borders_onto_openings(again, np.array([0, -1], dtype=np.int32), pairs, openings) == 0
+    assert (again == before).all()
+
+
 def test_a_door_beside_a_cut_across_a_corridor_does_not_part_the_corridor():
     cells = np.full((104, 204), OCCUPIED, dtype=np.uint8)
     cells[60:100, 2:202] = FREE                     # a 2 m corridor
@@ -464,5 +488,6 @@ def test_no_wall_ends_where_the_distance_knows_no_obstacle():
     obstacle = np.zeros((30, 30), dtype=bool)
     distance = np.full((30, 30), np.inf)
     labels = np.zeros((30, 30), dtype=np.int32)
-    assert not between_wall_ends(obstacle, distance, labels, np.array([[0, 1], [0, 1]]),
-                                 np.array([465, -1]), 4.0, 4.0).any()
+    between, openings = between_wall_ends(obstacle, distance, labels, np.array([[0, 1], [0, 1]]),
+                                          np.array([465, -1]), 4.0, 4.0)
+    assert not between.any() and np.isnan(openings).all()

@@ -577,10 +577,11 @@ def _segment_gap(p_r, p_c, a_r, a_c, b_r, b_c):
 
 
 @njit(cache=True, nogil=True)
-def _opening_parts(obstacle, labels, r, c, clearance, tip, length, side, pair):
+def _opening_parts(obstacle, labels, r, c, clearance, tip, length, side, pair, opening):
     # Whether the opening from the wall's end ``tip`` (tip_r, tip_c, u_r, u_c) across to the
     # next obstacle along the wall's line lies between two wall ends in line, within the
-    # saddle's (r, c) clearance of it, and parts the basins of ``pair``.
+    # saddle's (r, c) clearance of it, and parts the basins of ``pair``; if so its two ends
+    # go into ``opening`` (end_r, end_c, end_r, end_c).
     t_r, t_c, u_r, u_c = tip
     found, q_r, q_c = _across(obstacle, t_r, t_c, u_r, u_c, int(np.ceil(2.5 * clearance)) + 6)
     if not found:
@@ -597,7 +598,10 @@ def _opening_parts(obstacle, labels, r, c, clearance, tip, length, side, pair):
     half = span / 2
     one = _label_at(labels, m_r - half * d_c, m_c + half * d_r)
     other = _label_at(labels, m_r + half * d_c, m_c - half * d_r)
-    return (one == pair[0] and other == pair[1]) or (one == pair[1] and other == pair[0])
+    if not ((one == pair[0] and other == pair[1]) or (one == pair[1] and other == pair[0])):
+        return False
+    opening[0], opening[1], opening[2], opening[3] = t_r, t_c, q_r, q_c
+    return True
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -621,10 +625,14 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
 
     Returns
     -------
-    ndarray of bool, shape (len(cells),)
+    between : ndarray of bool, shape (len(cells),)
+    openings : ndarray of float64, shape (len(cells), 4)
+        Where a border lies between wall ends, the ends of its opening (row, col, row, col,
+        in cells); NaN elsewhere.
     """
     width = obstacle.shape[1]
     out = np.zeros(cells.shape[0], dtype=np.bool_)
+    openings = np.full((cells.shape[0], 4), np.nan)
     reach = int(np.ceil(2.5 * length))
     for k in prange(cells.shape[0]):
         cell = cells[k]
@@ -643,7 +651,66 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
         if not found:
             continue
         out[k] = (_opening_parts(obstacle, labels, r, c, clearance, first, length, side,
-                                 pairs[k])
+                                 pairs[k], openings[k])
                   or (again and _opening_parts(obstacle, labels, r, c, clearance, second,
-                                               length, side, pairs[k])))
-    return out
+                                               length, side, pairs[k], openings[k])))
+    return out, openings
+
+
+@njit(cache=True, nogil=True)
+def borders_onto_openings(labels, region, pairs, openings):
+    """Move the border between two regions kept apart at an opening onto the opening (in place).
+
+    The mean-shift puts the border between a room and the space it opens onto where the two
+    basins meet, which need not be the opening between the wall ends: a corridor's basin
+    reaches half a metre into a bay open along most of its front. For each opening (``pairs``
+    of basins, their ``openings`` as from :func:`between_wall_ends`), the cells in the square
+    on the opening (its width long, half its width to either side) that the region of the
+    other side's basin holds go to this side's basin. ``region``: the region (root basin) of
+    each basin, -1 for none; ``labels``: basin labels, -1 for none.
+
+    Returns
+    -------
+    int
+        Number of cells moved.
+    """
+    height, width = labels.shape
+    moved = 0
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        t_r, t_c, q_r, q_c = openings[k, 0], openings[k, 1], openings[k, 2], openings[k, 3]
+        span = np.hypot(q_r - t_r, q_c - t_c)
+        if not span > 0 or region[a] < 0 or region[b] < 0 or region[a] == region[b]:
+            continue
+        d_r, d_c = (q_r - t_r) / span, (q_c - t_c) / span
+        n_r, n_c = -d_c, d_r
+        half = span / 2
+        probe = _label_at(labels, (t_r + q_r) / 2 + half * n_r, (t_c + q_c) / 2 + half * n_c)
+        if probe < 0:
+            continue
+        if region[probe] == region[a]:
+            ahead, behind = a, b  # a's side is along +n
+        elif region[probe] == region[b]:
+            ahead, behind = b, a
+        else:
+            continue
+        reach = int(np.ceil(span)) + 1
+        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
+        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
+        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
+        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        for i in range(low_r, high_r + 1):
+            for j in range(low_c, high_c + 1):
+                label = labels[i, j]
+                if label < 0:
+                    continue
+                along = (i - t_r) * d_r + (j - t_c) * d_c
+                across = (i - t_r) * n_r + (j - t_c) * n_c
+                if along < 0 or along > span or abs(across) < 0.5 or abs(across) > half:
+                    continue
+                own = ahead if across > 0 else behind
+                stray = behind if across > 0 else ahead
+                if region[label] == region[stray]:
+                    labels[i, j] = own
+                    moved += 1
+    return moved
