@@ -38,8 +38,9 @@ VARIANTS = [
     ("corridors that narrow judged by the fusion ratio alone (no narrowing rule; changes real "
      "maps, not the benchmark)",
      {"fusion.NARROWINGS": False}),
-    ("openings between wall ends judged by the fusion ratio alone (no wall-ends rule; changes "
-     "the drawn floors of make scenes, not the benchmark)",
+    ("openings between wall ends judged by the fusion ratio alone, and borders left where the "
+     "basins meet (no wall-ends rule; changes the drawn floors of `make scenes`, and at most "
+     "0.08 % of a benchmark map's labels)",
      {"fusion.WALL_ENDS": False}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
