@@ -33,8 +33,10 @@ code as it is.
 
 import importlib
 import math
+import signal
 import statistics
 import sys
+import threading
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -408,6 +410,10 @@ def _pixels(stem):
         return image.size[0] * image.size[1]
 
 
+def _exit_on_terminate(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 class Runner:
     """Runs :func:`run_case` on worker processes; results by ``(changes, stem)``.
 
@@ -422,13 +428,22 @@ class Runner:
         self._pool = None
 
     def __enter__(self):
+        # A terminated run (`kill`, a CI timeout) must end its workers too: by default SIGTERM
+        # ends this process at once, and the spawned workers live on without it.
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, _exit_on_terminate)
         self._pool = ProcessPoolExecutor(self.jobs, mp_context=get_context("spawn"),
                                          initializer=_start_worker,
                                          initargs=(self.base, str(BENCHMARK)))
         return self
 
     def __exit__(self, *exc):
-        self._pool.shutdown(cancel_futures=True)
+        try:
+            self._pool.shutdown(cancel_futures=True)
+        finally:
+            if self._previous is not None:
+                signal.signal(signal.SIGTERM, self._previous)
 
     def run(self, tasks, what="runs"):
         """Run ``{(changes, stem): kinds}`` that are not done yet; return nothing."""
