@@ -694,7 +694,7 @@ def borders_onto_openings(labels, region, pairs, openings):
             ahead, behind = b, a
         else:
             continue
-        reach = int(np.ceil(span)) + 1
+        reach = int(np.ceil(half)) + 1  # the square's cells lie within this of its ends
         low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
         high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
         low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
