@@ -18,7 +18,9 @@ would draw them (rectangles of the floor plan, not tuned to any output):
 * ``corridor_into_hall``: a 2 m corridor that runs into a hall along its
   whole width;
 * ``l_room``: one L-shaped room;
-* ``desks``: one 12 m x 8 m office with two rows of freestanding desks.
+* ``desks``: one 12 m x 8 m office with two rows of freestanding desks;
+* ``turned``: a floor turned off the grid (the 80 % bays and the 4 m gap, by 7
+  and 17 degrees), since a map's walls seldom run along its rows and columns.
 
 Each floor is segmented with configs/default.yaml (or ``--config``) and
 scored with segmap.evaluation like the benchmark (Bormann R / P of the rooms),
@@ -32,13 +34,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from segmap.api import segment  # noqa: E402
 from segmap.evaluation import bormann_scores  # noqa: E402
-from segmap.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: E402
+from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
 
 RESOLUTION = 0.05
@@ -199,6 +202,15 @@ def desks():
     return floor.scene("12 m x 8 m office, six desks")
 
 
+def turned(scene, degrees):
+    """``scene`` turned by ``degrees`` (nearest cell), unknown space around it: a map's walls
+    seldom run along its rows and columns."""
+    cells = ndimage.rotate(scene.cells, degrees, order=0, mode="constant", cval=UNKNOWN)
+    rooms = ndimage.rotate(scene.rooms, degrees, order=0, mode="constant", cval=0)
+    return Scene(f"{scene.name}, turned {degrees:g} degrees", cells,
+                 np.where(cells == FREE, rooms, 0))
+
+
 def scenes():
     """Every scene, in the order of the table."""
     return ([bays(share) for share in (0.6, 0.7, 0.8, 0.9, 1.0)]
@@ -206,7 +218,9 @@ def scenes():
             + [long_corridor(door) for door in (0.9, 1.6)]
             + [alcove(1.5, depth) for depth in (3.0, 4.5, 6.0)]
             + [corridor_between_rooms(1.5, depth) for depth in (3.0, 4.5)]
-            + [corridor_into_hall(), l_room(), desks()])
+            + [corridor_into_hall(), l_room(), desks()]
+            + [turned(bays(0.8), degrees) for degrees in (7, 17)]
+            + [turned(wall_gap(4.0), degrees) for degrees in (7, 17)])
 
 
 def score(scene, params):
