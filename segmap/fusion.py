@@ -71,9 +71,8 @@ and run on in line with it, and the opening parts the border's two basins
 (:data:`WALL_ENDS`), the border is never fused, unless furniture bounds it.
 That also keeps a bay open onto a corridor along most of its front apart
 from it, though the mean-shift puts their border a little inside the bay.
-On the shared benchmark half the kernel puts 212 borders across such
-openings, 208 of them true room boundaries, and none changes a region, so
-the benchmark figures do not change.
+On the shared benchmark half the kernel puts 220 borders across such
+openings, 216 of them true room boundaries; the other 4 change no region.
 """
 
 import functools

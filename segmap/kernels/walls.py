@@ -432,12 +432,19 @@ def _obstacle_at(obstacle, r, c):
 @njit(cache=True, nogil=True)
 def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
     # Whether the obstacle at (p_r, p_c) is the end of a thin wall that runs on away from the
-    # opening along (u_r, u_c): an obstacle at every step up to ``length``, with free cells
-    # ``side`` to either side of it (a wall's face running across the line has none).
+    # opening along (u_r, u_c): an obstacle at every step up to ``length`` (or a cell beside
+    # it), with free cells ``side`` to either side of it (a wall's face running across the line
+    # has none).
     n_r, n_c = -u_c, u_r
     for t in range(int(np.ceil(length)) + 1):
         q_r, q_c = p_r + t * u_r, p_c + t * u_c
-        if not _obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5))):
+        # A wall off the grid is a staircase of cells: the ray along it may pass a cell beside
+        # a step.
+        if not (_obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5)))
+                or _obstacle_at(obstacle, int(np.floor(q_r + n_r + 0.5)),
+                                int(np.floor(q_c + n_c + 0.5)))
+                or _obstacle_at(obstacle, int(np.floor(q_r - n_r + 0.5)),
+                                int(np.floor(q_c - n_c + 0.5)))):
             return False
         for sign in (-1.0, 1.0):
             if _obstacle_at(obstacle, int(np.floor(q_r + sign * side * n_r + 0.5)),
