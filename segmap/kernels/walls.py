@@ -659,8 +659,10 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
             continue
         out[k] = (_opening_parts(obstacle, labels, r, c, clearance, first, length, side,
                                  pairs[k], openings[k])
-                  or (again and _opening_parts(obstacle, labels, r, c, clearance, second,
-                                               length, side, pairs[k], openings[k])))
+                  # Often the second view is the first (a wall along the grid): asked once.
+                  or (again and second != first
+                      and _opening_parts(obstacle, labels, r, c, clearance, second, length,
+                                         side, pairs[k], openings[k])))
     return out, openings
 
 
