@@ -79,9 +79,26 @@ def test_bays_open_along_most_of_their_front_keep_apart_from_the_corridor(monkey
     assert scenes.score(floor, PARAMS)[0] < floor.n_rooms
 
 
+@pytest.mark.parametrize("degrees", [7, 17])
+def test_wall_ends_keep_rooms_apart_on_a_floor_turned_off_the_grid(degrees):
+    # A map's walls seldom run along its rows: the 4 m gap in a 5 m wall and the bays open along
+    # 80 % of their front, turned. The gap's ends are 0.5 m stubs whose staircase a strict ray
+    # leaves at once (segmap.kernels.walls._run with beside), and whose axis is known to a few
+    # degrees only, so the scan across the gap looks within 10 degrees of it (_CONE).
+    regions, recall, precision = scenes.score(scenes.turned(scenes.wall_gap(4.0), degrees), PARAMS)
+    assert regions == 2
+    assert recall > 0.95 and precision > 0.95
+    if degrees == 7:
+        floor = scenes.turned(scenes.bays(0.8), degrees)
+        regions, recall, precision = scenes.score(floor, PARAMS)
+        assert regions == floor.n_rooms
+        assert precision > 0.95
+
+
 def test_a_gap_of_nine_tenths_of_a_wall_keeps_its_two_rooms():
     # 4.5 m of a 5 m wall open: the wall's ends are 0.25 m stubs on the outer walls, whose rays
     # tilt the first estimate of their axis (segmap.kernels.walls._wall_tips).
     regions, recall, precision = scenes.score(scenes.wall_gap(4.5), PARAMS)
     assert regions == 2
     assert recall > 0.95 and precision > 0.95
+

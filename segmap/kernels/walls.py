@@ -430,6 +430,18 @@ def _obstacle_at(obstacle, r, c):
 
 
 @njit(cache=True, nogil=True)
+def _on_wall(obstacle, q_r, q_c, n_r, n_c):
+    # Whether the point (q_r, q_c) of a ray along a wall is on it: on an obstacle cell or on
+    # the cell beside it across the ray (normal (n_r, n_c)). A wall off the grid is a
+    # staircase of cells, and the ray along it passes a cell beside each step.
+    return (_obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5)))
+            or _obstacle_at(obstacle, int(np.floor(q_r + n_r + 0.5)),
+                            int(np.floor(q_c + n_c + 0.5)))
+            or _obstacle_at(obstacle, int(np.floor(q_r - n_r + 0.5)),
+                            int(np.floor(q_c - n_c + 0.5))))
+
+
+@njit(cache=True, nogil=True)
 def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
     # Whether the obstacle at (p_r, p_c) is the end of a thin wall that runs on away from the
     # opening along (u_r, u_c): an obstacle at every step up to ``length`` (or a cell beside
@@ -438,13 +450,7 @@ def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
     n_r, n_c = -u_c, u_r
     for t in range(int(np.ceil(length)) + 1):
         q_r, q_c = p_r + t * u_r, p_c + t * u_c
-        # A wall off the grid is a staircase of cells: the ray along it may pass a cell beside
-        # a step.
-        if not (_obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5)))
-                or _obstacle_at(obstacle, int(np.floor(q_r + n_r + 0.5)),
-                                int(np.floor(q_c + n_c + 0.5)))
-                or _obstacle_at(obstacle, int(np.floor(q_r - n_r + 0.5)),
-                                int(np.floor(q_c - n_c + 0.5)))):
+        if not _on_wall(obstacle, q_r, q_c, n_r, n_c):
             return False
         for sign in (-1.0, 1.0):
             if _obstacle_at(obstacle, int(np.floor(q_r + sign * side * n_r + 0.5)),
@@ -473,31 +479,45 @@ def _nearest_on_ring(obstacle, r, c, radius, samples):
 
 #: Directions tried for a wall's axis (over half a turn: 2.8 degrees apart).
 _AXES = 64
-#: How far a scan across an opening strays to either side per step (tan of 3 degrees).
-_CONE = 0.05
+#: How far a scan across an opening strays to either side per step (tan of 10 degrees): the
+#: axis of a wall's end a few tenths of a metre long, off the grid, is known to a few degrees
+#: only, and the test of both ends along the opening itself (:func:`_wall_end`) is what holds
+#: them in line. With 3 degrees the scan passed beside the far end of a 4 m gap in a wall
+#: turned 7 degrees.
+_CONE = 0.18
 
 
 @njit(cache=True, nogil=True)
-def _run(obstacle, r, c, u_r, u_c, reach):
+def _run(obstacle, r, c, u_r, u_c, reach, beside=False):
     # How many steps along (u_r, u_c) from (r, c) stay on obstacle cells, up to ``reach``.
+    # With ``beside`` a step may pass a cell beside the obstacle (:func:`_on_wall`), so that a
+    # ray along a wall off the grid follows it rather than leaving it at its first step.
     for t in range(1, reach + 1):
-        if not _obstacle_at(obstacle, int(np.floor(r + t * u_r + 0.5)),
-                            int(np.floor(c + t * u_c + 0.5))):
+        q_r, q_c = r + t * u_r, c + t * u_c
+        if beside:
+            on = _on_wall(obstacle, q_r, q_c, -u_c, u_r)
+        else:
+            on = _obstacle_at(obstacle, int(np.floor(q_r + 0.5)), int(np.floor(q_c + 0.5)))
+        if not on:
             return t - 1
     return reach
 
 
 @njit(cache=True, nogil=True)
-def _axis_through(obstacle, r, c, reach):
+def _axis_through(obstacle, r, c, reach, beside):
     # The middle of the directions (of _AXES) in which the obstacle runs farthest through
     # (r, c), both ways together: a wall a few cells thick holds lines tilted a little as long
-    # as one along it, all of them, where it meets another wall behind its end.
+    # as one along it, all of them, where it meets another wall behind its end. With
+    # ``beside`` a ray may pass a cell beside a step of a staircase (:func:`_run`): from
+    # the cell a step leaves sticking out of a wall off the grid a strict ray leaves the wall
+    # at once in every direction (a 0.5 m stub turned 7 degrees gave an axis 40 degrees off),
+    # but beside a short stub on a thick wall the tolerant rays also run on into the thick wall.
     totals = np.empty(_AXES, dtype=np.int64)
     for i in range(_AXES):
         angle = np.pi * i / _AXES
         u_r, u_c = np.sin(angle), np.cos(angle)
-        totals[i] = (_run(obstacle, r, c, u_r, u_c, reach)
-                     + _run(obstacle, r, c, -u_r, -u_c, reach))
+        totals[i] = (_run(obstacle, r, c, u_r, u_c, reach, beside)
+                     + _run(obstacle, r, c, -u_r, -u_c, reach, beside))
     best = totals.max()
     # Doubled angles average directions without a seam at half a turn.
     s, k = 0.0, 0.0
@@ -524,15 +544,16 @@ def _end_along(obstacle, r, c, u_r, u_c, reach):
 
 
 @njit(cache=True, nogil=True)
-def _wall_tips(obstacle, r, c, reach):
+def _wall_tips(obstacle, r, c, reach, beside):
     # The end of the wall through the obstacle cell (r, c) and the wall's axis there, two ways.
     # Seen from a cell at the edge of a wall's thickness the tied directions lean to the far
     # side; seen from the middle of the wall's end they lie evenly about its axis, unless the
     # wall meets another behind its end, whose side the rays then lean to. So: a first axis and
     # end from (r, c), then the axis and end from the middle of the wall's width at that end.
+    # ``beside``: rays that may pass beside a staircase's step (:func:`_axis_through`).
     # Returns (found, first, found, second), each (tip_r, tip_c, u_r, u_c), u pointing from the
     # wall out of its end.
-    u_r, u_c = _axis_through(obstacle, r, c, reach)
+    u_r, u_c = _axis_through(obstacle, r, c, reach, beside)
     first = _end_along(obstacle, r, c, u_r, u_c, reach)
     if not first[0]:
         return False, (0.0, 0.0, 0.0, 0.0), False, (0.0, 0.0, 0.0, 0.0)
@@ -541,7 +562,7 @@ def _wall_tips(obstacle, r, c, reach):
     shift = 0.5 * (_run(obstacle, t_r, t_c, n_r, n_c, reach)
                    - _run(obstacle, t_r, t_c, -n_r, -n_c, reach))
     m_r, m_c = t_r + shift * n_r, t_c + shift * n_c
-    v_r, v_c = _axis_through(obstacle, m_r, m_c, reach)
+    v_r, v_c = _axis_through(obstacle, m_r, m_c, reach, beside)
     second = _end_along(obstacle, m_r, m_c, v_r, v_c, reach)
     return (True, (t_r, t_c, u_r, u_c), second[0],
             (second[1], second[2], second[3], second[4]))
@@ -619,8 +640,10 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
     ``pairs``, their labels in ``labels``) the obstacle nearest to the saddle is found on the
     ring just beyond its clearance (``distance``, cells), and the end of the wall it belongs
     to (:func:`_wall_tips`: the wall's axis from that obstacle, and again from the middle of
-    the wall's end, since either may lean where walls meet); from that end the opening is
-    crossed along the wall's line to the next obstacle (:func:`_across`). The
+    the wall's end, since either may lean where walls meet, each with rays that stay on
+    obstacle cells and with rays that may pass a staircase's steps, since a wall off the grid
+    is one); from that end the opening is crossed near the wall's line to the next obstacle
+    (:func:`_across`, within 10 degrees of it). The
     border lies across an opening between wall ends when both are ends of thin walls that run
     on in line with the opening, away from it (:func:`_wall_end`, ``length`` and ``side`` in
     cells), the saddle lies within its clearance of the opening, and the opening separates the
@@ -654,16 +677,31 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
         found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples)
         if not found:
             continue
-        found, first, again, second = _wall_tips(obstacle, r + a_r, c + a_c, reach)
-        if not found:
-            continue
-        out[k] = (_opening_parts(obstacle, labels, r, c, clearance, first, length, side,
-                                 pairs[k], openings[k])
-                  # Often the second view is the first (a wall along the grid): asked once.
-                  or (again and second != first
-                      and _opening_parts(obstacle, labels, r, c, clearance, second, length,
-                                         side, pairs[k], openings[k])))
+        # Four views of the wall's end: from the obstacle found and from the middle of the
+        # wall's end, with strict rays and with rays that may pass a staircase's steps. Along
+        # the grid they are often the same: each is asked once.
+        tried = np.full((4, 4), np.nan)
+        n_tried = 0
+        for beside in (False, True):
+            found, first, again, second = _wall_tips(obstacle, r + a_r, c + a_c, reach, beside)
+            for view, tip in ((found, first), (found and again, second)):
+                if out[k] or not view or _among(tried, n_tried, tip):
+                    continue
+                tried[n_tried, 0], tried[n_tried, 1] = tip[0], tip[1]
+                tried[n_tried, 2], tried[n_tried, 3] = tip[2], tip[3]
+                n_tried += 1
+                out[k] = _opening_parts(obstacle, labels, r, c, clearance, tip, length, side,
+                                        pairs[k], openings[k])
     return out, openings
+
+
+@njit(cache=True, nogil=True)
+def _among(tried, count, tip):
+    for i in range(count):
+        if (tried[i, 0] == tip[0] and tried[i, 1] == tip[1] and tried[i, 2] == tip[2]
+                and tried[i, 3] == tip[3]):
+            return True
+    return False
 
 
 @njit(cache=True, nogil=True)
