@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PIP_QUIET ?= -q
 
-.PHONY: run test bench eval ablation scenes figures clean
+.PHONY: run test bench eval ablation scenes turned figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -50,3 +50,6 @@ ablation: $(STAMP)
 
 scenes: $(STAMP)
 	$(BIN)/python tools/scenes.py
+
+turned: $(STAMP)
+	$(BIN)/python tools/turned.py

@@ -1,5 +1,6 @@
 """The research harnesses in tools/: the border recorder of tools/border_features.py (through
-which tools/wall_eval.py runs every policy) and the drawn floors of tools/scenes.py. They are
+which tools/wall_eval.py runs every policy), the drawn floors of tools/scenes.py and the turned
+benchmark of tools/turned.py. They are
 run on small synthetic maps here so that a change to the stages they hook into shows."""
 
 import importlib.util
@@ -31,6 +32,7 @@ def _tool(name):
 border_features = _tool("border_features")
 wall_eval = _tool("wall_eval")
 scenes = _tool("scenes")
+turned = _tool("turned")
 PARAMS = resolve_params(REPO / "configs" / "default.yaml")
 
 
@@ -102,3 +104,22 @@ def test_a_gap_of_nine_tenths_of_a_wall_keeps_its_two_rooms():
     assert regions == 2
     assert recall > 0.95 and precision > 0.95
 
+
+@pytest.mark.parametrize("degrees", [7, 17, 45])
+def test_a_turned_ground_truth_keeps_its_rooms_apart(degrees):
+    # Two rooms apart by a one-pixel line, as the benchmark draws them: turned as an image the
+    # line's diagonal steps would join them (8-connected), turned as rooms they stay two.
+    from scipy import ndimage
+    from segmap.evaluation import ground_truth_rooms
+    gt = np.zeros((120, 200), dtype=np.uint8)
+    gt[10:110, 10:190] = 255
+    gt[10:110, 100] = 0
+    assert ground_truth_rooms(gt).max() == 2
+    as_image = ndimage.rotate(gt, degrees, order=0, mode="constant", cval=0)
+    rooms = ground_truth_rooms(turned.turned_truth(gt, degrees))
+    assert rooms.max() == 2
+    # Each turned room keeps nearly all its pixels.
+    sizes = np.bincount(rooms.ravel())[1:]
+    assert sizes.min() > 0.95 * 90 * 100
+    if degrees != 45:
+        assert ground_truth_rooms(as_image).max() == 1
