@@ -10,6 +10,7 @@ from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
 from .kernels.walls import between_wall_ends, borders_onto_openings
 from .furniture import label_furniture
+from . import furniture as furniture_shapes  # its FURNITURE_ELONGATION, read when used (sweeps)
 from . import fusion
 from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
                      near_border_widths)
@@ -286,9 +287,13 @@ def segment(grid, params=None):
     furniture = None
     if params.fusion_ratio is not None and fusion.FURNITURE_PASSAGE is not None:
         # Where unknown cells are obstacle, the space around the map is part of the walls' piece.
+        # Furniture is compact, or no longer than the fusion's reach (the space a border's test
+        # looks at); a long thin piece is a wall that meets no other.
         furniture = freestanding_furniture(working.map_obstacle, grid.resolution,
                                            params.furniture_max_area,
-                                           working.outside if params.unknown == "free" else None)
+                                           working.outside if params.unknown == "free" else None,
+                                           furniture_shapes.FURNITURE_ELONGATION,
+                                           params.fusion_reach)
     partition, openings = group_basins(grid, params, mean_shift, basin_labels, distance,
                                        furniture, working.map_obstacle)
     lap("merge")

@@ -44,7 +44,9 @@ OUTLINE_SOLIDITY = 0.75
 #: takes the rectangle as its outline, so a desk in a corner is labelled whole.
 OUTLINE_RECTANGULARITY = 0.9
 #: Furniture is compact enough: its area at most this many times its largest inscribed disc's
-#: (a 0.6 x 2 m desk is about 4; a 0.3 m wall 3 m long that an outline runs along, 13).
+#: (a 0.6 x 2 m desk is about 4; a 0.3 m wall 3 m long that an outline runs along, 13). The
+#: fusion's freestanding furniture is compact by the same measure, or short
+#: (:func:`segmap.fusion.freestanding_furniture`).
 FURNITURE_ELONGATION = 8.0
 
 

@@ -42,11 +42,17 @@ open along its whole width onto a corridor has no second opening that wide.
 A doorway is an opening in a wall: its jambs are the building's walls. Where
 the narrowest point of a border is bounded by a freestanding piece of
 furniture instead (an obstacle of at most ``furniture_max_area`` that touches
-no wall: a desk, a cabinet, a row of them; :func:`furniture_passages`), the
+no wall, compact or no longer than the fusion's reach: a desk, a cabinet, a
+row of them; :func:`freestanding_furniture`, :func:`furniture_passages`), the
 border is a passage between furniture and the rest of the room, not a door,
 and it is fused from :data:`FURNITURE_PASSAGE` up, without the convexity
 test: a desk that nearly cuts a room in two, or the aisles of an open-plan
-office, no longer split the room.
+office, no longer split the room. A long thin piece that touches no wall is
+wall all the same (the walls of a block of rooms a corridor runs round):
+the shared benchmark half's plain maps have no furniture, but 65
+freestanding pieces, of which 9 are compact or short (pillars, stubs);
+counted as furniture, a door whose jamb is a T of wall fused from the
+furniture passage's share (office_a turned 7 degrees, at 0.725).
 
 A corridor narrows without a doorway. A scanned corridor is seldom as even
 as a drawn one (cupboards and pillars along a wall, a stretch of narrower
@@ -81,6 +87,7 @@ import itertools
 
 import numpy as np
 
+from .clearance import remove_small_components
 from .geometry import RowExtents, bounding_box, convex_hull, elongation
 from .kernels.labels import (border_cells, cells_in_rings, components, count_labels,
                              label_maxima, lookup, near_border_peaks)
@@ -412,7 +419,8 @@ def _join_edge(edges, a, b, values):
     edges[b][a] = [values[0], values[2], values[1], *values[3:]]
 
 
-def freestanding_furniture(obstacle, resolution, max_area, outside=None):
+def freestanding_furniture(obstacle, resolution, max_area, outside=None, max_elongation=None,
+                           max_extent=None):
     """The cells of the obstacle's freestanding furniture, in the box that holds them.
 
     A piece of the obstacle (8-connected) is freestanding furniture when it
@@ -421,7 +429,13 @@ def freestanding_furniture(obstacle, resolution, max_area, outside=None):
     are one piece with that space where unknown cells count as occupied, and
     border it where they count as free (pass ``outside``, the space, then).
     The largest piece is the building's walls even on a plan drawn on a free
-    margin.
+    margin. With ``max_elongation``, a piece must also be compact (its area at
+    most that many times its largest inscribed disc's) or fit in a box whose
+    diagonal is at most ``max_extent`` metres (as
+    :func:`segmap.clearance.remove_small_components` measures both): a long
+    thin piece is a stretch of wall that meets no other wall (the walls of a
+    block of rooms that a corridor runs round, a T of wall between two doors),
+    while a rack or a desk that a scanner sees as thin strokes is short.
 
     Returns
     -------
@@ -452,6 +466,12 @@ def freestanding_furniture(obstacle, resolution, max_area, outside=None):
         return None
     cells = lookup(furniture, pieces, False)
     del pieces
+    if max_elongation is not None:
+        # Every piece here is small enough; what the clutter test would keep is wall.
+        cells &= ~remove_small_components(
+            cells, cells.size, max_elongation, None if max_extent is None else max_extent / resolution)
+        if not cells.any():
+            return None
     box = bounding_box(cells, 0)
     return np.ascontiguousarray(cells[box]), (box[0].start, box[1].start)
 

@@ -239,9 +239,15 @@ def test_office_a_room_open_to_the_curved_hall_is_its_own_region():
 
 
 def test_the_corridor_ring_of_nlb_is_not_cut_by_the_test():
+    # The corridor round a small block of rooms and on down the west side is one region with the
+    # convexity test (points on the ring's two legs and below it), and the test moves little
+    # else. (Without the test the ring comes apart below the block since long thin freestanding
+    # pieces stopped counting as furniture: 1.9 % of the labels change, none before.)
     grid, _ = _benchmark("NLB")
     with_test, without = segment(grid, Params()), segment(grid, NO_CONVEXITY)
-    assert np.mean(with_test.labels != without.labels) < 0.01
+    ring = [with_test.labels[point] for point in ((124, 128), (174, 203), (274, 128))]
+    assert ring[0] > 0 and len(set(ring)) == 1
+    assert ev.label_change(with_test.labels, without.labels) < 0.03
 
 
 def _reference_border_peaks(labels, distance, seeds, seed_border, seed_side, n_borders, max_steps):
@@ -409,6 +415,28 @@ def test_freestanding_furniture_is_pieces_that_touch_no_wall():
     walls_around(empty, 3)
     box(empty, 3, 80, 40, 83)
     assert freestanding_furniture(empty == OCCUPIED, 0.05, 4.0) is None
+
+
+def test_a_long_thin_piece_that_touches_no_wall_is_wall_not_furniture():
+    # Freestanding, all three: a 0.8 x 1.6 m desk, a rack scanned as thin strokes (an H of
+    # 0.1 m strokes, 0.8 m across) and a 0.2 m wall 6 m long (the walls of a block of rooms that a
+    # corridor runs round meet no other wall). Compact or short is furniture; the wall is not.
+    cells = np.full((120, 200), FREE, dtype=np.uint8)
+    walls_around(cells, 3)
+    box(cells, 20, 20, 36, 52)       # the desk
+    box(cells, 60, 20, 76, 22)       # the rack: two uprights and a crossbar
+    box(cells, 60, 34, 76, 36)
+    box(cells, 67, 22, 69, 34)
+    box(cells, 100, 30, 104, 150)    # the wall
+    obstacle = cells == OCCUPIED
+    mask, (row0, col0) = freestanding_furniture(obstacle, 0.05, 20.0, None, 8.0, 1.5)
+    furniture = np.zeros(cells.shape, dtype=bool)
+    furniture[row0:row0 + mask.shape[0], col0:col0 + mask.shape[1]] = mask
+    assert furniture[20:36, 20:52].all() and furniture[60:76, 20:22].all()
+    assert not furniture[100:104, 30:150].any()
+    # Without the shape test every small piece that touches no wall is furniture.
+    mask, _ = freestanding_furniture(obstacle, 0.05, 20.0)
+    assert mask.sum() == furniture.sum() + 4 * 120
 
 
 def test_a_desk_across_a_room_does_not_split_it_but_a_wall_of_its_shape_does():
