@@ -33,6 +33,7 @@ border_features = _tool("border_features")
 wall_eval = _tool("wall_eval")
 scenes = _tool("scenes")
 turned = _tool("turned")
+rescaled = _tool("rescaled")
 PARAMS = resolve_params(REPO / "configs" / "default.yaml")
 
 
@@ -123,3 +124,21 @@ def test_a_turned_ground_truth_keeps_its_rooms_apart(degrees):
     assert sizes.min() > 0.95 * 90 * 100
     if degrees != 45:
         assert ground_truth_rooms(as_image).max() == 1
+
+
+@pytest.mark.parametrize("scale", [0.25, 0.5, 2, 3])
+def test_a_rescaled_map_keeps_its_walls_and_its_labels_go_back_cell_for_cell(scale):
+    rng = np.random.default_rng(int(4 * scale))
+    free = rng.random((31, 47)) > 0.2
+    rescaled_free = rescaled.rescaled_free(free, scale)
+    back = rescaled.labels_back(rescaled_free.astype(np.int32), scale, free.shape)
+    assert back.shape == free.shape
+    if scale < 1:
+        # Split cells: the same map, cell for cell.
+        assert rescaled_free.shape == (31 / scale, 47 / scale)
+        assert np.array_equal(back.astype(bool), free)
+    else:
+        # A block is free only where all its cells are: no wall is lost, no free cell made.
+        assert rescaled_free.shape == (-(-31 // scale), -(-47 // scale))
+        assert not (back.astype(bool) & ~free).any()
+        assert back[:scale, :scale].all() == free[:scale, :scale].all()
