@@ -35,6 +35,14 @@ COMPACT_CLUTTER = 2.0
 #: alone (the rule before; for the ablation).
 CLUTTER_WITHIN_SIGMA = True
 
+#: Metres: interior walls are at least this thick. The shape tests (how compact a piece of
+#: clutter or furniture is) measure a piece by its largest inscribed disc, and judge a piece
+#: thinner than a wall as if it were a wall's half thickness: a speck of scan noise 5 cm across
+#: is noise at any resolution, but measured in cells of 0.025 m its disc is half as wide as in
+#: cells of 0.05 m, so that specks and chair legs turned from clutter into structure and split
+#: furnished rooms (`make rescaled`).
+THINNEST_WALL = 0.1
+
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
 #: energy: 1 - exp(-r^2 / 2) = 0.99.
 GAUSSIAN_TRUNCATE = math.sqrt(-2.0 * math.log(0.01))
@@ -125,7 +133,7 @@ def obstacle_mask(grid, unknown="occupied", clutter_area=0.0, clutter_elongation
         obstacles = remove_small_components(
             obstacles, clutter_area / grid.resolution ** 2, clutter_elongation,
             None if clutter_extent is None else clutter_extent / grid.resolution,
-            clutter_gap / grid.resolution)
+            clutter_gap / grid.resolution, thinnest_radius(grid.resolution))
         if unknown == "occupied":
             obstacles |= outside_space(grid.cells) if outside is None else outside
     return obstacles
@@ -142,13 +150,21 @@ def structure_mask(grid, params, outside=None):
                          params.sigma if CLUTTER_WITHIN_SIGMA else None, params.passage_width)
 
 
-def remove_small_components(mask, max_cells, max_elongation=None, max_extent=None, max_gap=0.0):
+def thinnest_radius(resolution):
+    """The smallest inscribed radius, in cells of ``resolution`` metres, that the shape tests
+    judge a piece by: half the thinnest wall (:data:`THINNEST_WALL`), and at least a cell."""
+    return max(1.0, THINNEST_WALL / 2 / resolution)
+
+
+def remove_small_components(mask, max_cells, max_elongation=None, max_extent=None, max_gap=0.0,
+                            min_radius=1.0):
     """``mask`` without its 8-connected components of at most ``max_cells`` cells.
 
     With ``max_elongation``, a component is removed only if it is also compact:
     its area is at most ``max_elongation`` times that of its largest inscribed
-    disc. A table or a plant is compact; a piece of wall between two doors is
-    not, and it is what makes them doors. With ``max_extent`` (cells), one
+    disc, whose radius counts as at least ``min_radius`` cells
+    (:func:`thinnest_radius`). A table or a plant is compact; a piece of wall between two
+    doors is not, and it is what makes them doors. With ``max_extent`` (cells), one
     whose bounding box has a diagonal of at most that is removed whatever its
     shape: the edge of a chair or a desk seen by a scanner is thin, but too
     short to be a piece of wall. Unless, with ``max_gap`` (cells), it lies in
@@ -163,7 +179,7 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
     if mask[box].size < mask.size:  # a sparse mask (furniture's claims) is worked on in its box
         kept = np.zeros_like(mask)
         kept[box] = remove_small_components(np.ascontiguousarray(mask[box]), max_cells,
-                                            max_elongation, max_extent, max_gap)
+                                            max_elongation, max_extent, max_gap, min_radius)
         return kept
     labels = components(np.ascontiguousarray(mask))
     count = int(labels.max()) if labels.size else 0
@@ -174,12 +190,13 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
     small[0] = False
     if max_elongation is not None:
         # Every cell is at least 1 from the outside, so a component of at most
-        # max_elongation unit discs is compact whatever its shape; only the
+        # max_elongation discs of the smallest radius is compact whatever its shape; only the
         # others need their inscribed disc, each measured in its own box.
         # Components do not touch, so where those boxes would hold more cells
         # than the image, one distance transform over the box holding them all
         # gives each its own.
-        doubtful = small & (sizes > max_elongation * np.pi)
+        min_radius = max(1.0, min_radius)
+        doubtful = small & (sizes > max_elongation * np.pi * min_radius ** 2)
         if doubtful.any():
             # Every label's box where short pieces are grouped with their neighbours.
             grouped = max_extent is not None and max_gap > 0
@@ -199,7 +216,7 @@ def remove_small_components(mask, max_cells, max_elongation=None, max_extent=Non
                 inside = np.ascontiguousarray(labels[box] * doubtful[labels[box]], dtype=np.int32)
                 radius = label_maxima(distance_to_false(inside > 0), inside, count)
             k = np.flatnonzero(doubtful)
-            small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], 0.5) ** 2
+            small[k] = sizes[k] <= max_elongation * np.pi * np.maximum(radius[k], min_radius) ** 2
     return mask & ~lookup(small, labels, False)
 
 

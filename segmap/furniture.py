@@ -32,7 +32,7 @@ precision 97.7 -> 97.5, and on the plain maps precision 97.8 -> 97.6.
 
 import numpy as np
 
-from .clearance import remove_small_components
+from .clearance import remove_small_components, thinnest_radius
 from .geometry import RowExtents, bounding_box, cell_corners, convex_hull, opening, within
 from .kernels.labels import border_cells, count_labels, label_pieces, lookup, pieces_touching
 
@@ -114,7 +114,8 @@ def label_furniture(labels, claimable, resolution, *, passage, max_area, solidit
         claims[r0:r1, c0:c1] += inside
     taken = (claims == 1) & (claim > 0)
     taken &= opening(taken, 0.5 * passage / resolution)
-    taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation)
+    taken &= ~remove_small_components(taken, max_area / resolution ** 2, max_elongation,
+                                      min_radius=thinnest_radius(resolution))
     out = labels.astype(np.int32, copy=True)
     # Only the claims' box (and the cells around it) can hold a claimed piece or what it
     # touches: on a large open map that is a small part of the map, or nothing.

@@ -87,7 +87,7 @@ import itertools
 
 import numpy as np
 
-from .clearance import remove_small_components
+from .clearance import remove_small_components, thinnest_radius
 from .geometry import RowExtents, bounding_box, convex_hull, elongation
 from .kernels.labels import (border_cells, cells_in_rings, components, count_labels,
                              label_maxima, lookup, near_border_peaks)
@@ -469,7 +469,8 @@ def freestanding_furniture(obstacle, resolution, max_area, outside=None, max_elo
     if max_elongation is not None:
         # Every piece here is small enough; what the clutter test would keep is wall.
         cells &= ~remove_small_components(
-            cells, cells.size, max_elongation, None if max_extent is None else max_extent / resolution)
+            cells, cells.size, max_elongation, None if max_extent is None else max_extent / resolution,
+            min_radius=thinnest_radius(resolution))
         if not cells.any():
             return None
     box = bounding_box(cells, 0)

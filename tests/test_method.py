@@ -418,3 +418,32 @@ def test_refilling_cleared_cells_gives_the_whole_maps_fill(seed):
     filled = clearance_fill(whole, passable, distance, 4)
     assert clearance_refill(part, passable, distance, 4, np.flatnonzero(cleared)) == filled
     assert np.array_equal(part, whole)
+
+
+def _specked_room():
+    # A 6 x 4 m room with a field of 0.1 x 0.05 m specks, 0.15 m apart (scan noise around chair
+    # legs), and a 0.1 m wall with a 1 m door across it.
+    cells = np.full((80, 120), FREE, dtype=np.uint8)
+    cells[:2, :] = cells[-2:, :] = OCCUPIED
+    cells[:, :2] = cells[:, -2:] = OCCUPIED
+    cells[2:58, 59:61] = OCCUPIED
+    for r0 in range(10, 40, 3):
+        for c0 in range(10, 40, 5):
+            cells[r0, c0:c0 + 2] = OCCUPIED
+    return cells
+
+
+@pytest.mark.parametrize("split", [1, 2, 4])
+def test_a_speck_is_clutter_and_a_thin_wall_structure_at_any_resolution(split):
+    from segmap.clearance import structure_mask
+
+    cells = np.repeat(np.repeat(_specked_room(), split, axis=0), split, axis=1)
+    grid = OccupancyGrid(cells, 0.05 / split)
+    structure = structure_mask(grid, Params())
+    specks = np.zeros(cells.shape, dtype=bool)
+    specks[10 * split:40 * split, 10 * split:45 * split] = True
+    assert not structure[specks].any()
+    assert structure[2 * split:58 * split, 59 * split:61 * split].all()
+    result = segment(grid, Params())
+    assert result.n_regions == 2
+    assert result.labels[20 * split, 20 * split] == result.labels[60 * split, 30 * split]
