@@ -123,11 +123,12 @@ def main(argv=None):
               f"{mean[2]:.3f} / {median:.3f} | {100 * mean[3]:.1f} / {100 * mean[4]:.1f}, "
               f"{mean[5]:.3f} |")
     if args.per_map:
-        print("\n| map | cell | R / P (%) | MCC | regions |")
-        print("|---|---|---|---|---|")
-        for name, scale, recall, precision, mcc, regions, *_ in rows:
+        print("\n| map | cell | R / P (%) | MCC | regions | ceiling R (%), MCC |")
+        print("|---|---|---|---|---|---|")
+        for name, scale, recall, precision, mcc, regions, ceiling_r, _, ceiling_mcc in rows:
             print(f"| {name} | {RESOLUTION * scale:g} m | {100 * recall:.1f} / "
-                  f"{100 * precision:.1f} | {mcc:.3f} | {regions} |")
+                  f"{100 * precision:.1f} | {mcc:.3f} | {regions} | {100 * ceiling_r:.1f}, "
+                  f"{ceiling_mcc:.3f} |")
     return 0
 
 
