@@ -13,7 +13,7 @@ from .furniture import label_furniture
 from . import furniture as furniture_shapes  # its FURNITURE_ELONGATION, read when used (sweeps)
 from . import fusion
 from .fusion import (ConvexityTest, freestanding_furniture, furniture_passages, fuse_by_saddle,
-                     near_border_widths)
+                     near_border_widths, without_cracks)
 from .geometry import thin_parts
 from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
@@ -205,7 +205,9 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
             scale = fusion.WALL_END / grid.resolution
             wall_ends, openings = between_wall_ends(walls, distance, basin_labels, pairs,
                                                     adjacency[3], scale, scale)
-        fuse_by_saddle(partition, pairs, saddles, widths, params.fusion_ratio, convexity,
+        fused_saddles, widths = without_cracks(saddles, widths,
+                                               params.passage_width / 2 / grid.resolution)
+        fuse_by_saddle(partition, pairs, fused_saddles, widths, params.fusion_ratio, convexity,
                        passages, fusion.FURNITURE_PASSAGE,
                        saddle_cells=adjacency[3] if len(adjacency) > 3 else None,
                        narrowing=narrowing, wall_ends=wall_ends)

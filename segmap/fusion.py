@@ -69,6 +69,10 @@ across it (without the wall test two rooms off lab_intel's ring corridor
 join it: plain precision 96.4 -> 96.0, MCC 0.75 -> 0.72), so the benchmark
 figures do not change; on real deployments the pieces of corridors join.
 
+A crack is no opening. Two basins may touch through free space narrower than any passage (a
+hole a scan left in a wall): such a border takes no part in the fusion
+(:func:`without_cracks`).
+
 A wall with a wide gap keeps its rooms apart. Two rooms whose wall is open
 along most of its length score as one space, and their union is as convex.
 But the wall's two ends stand on either side of the gap, in line with it:
@@ -498,6 +502,30 @@ def furniture_passages(saddle_cells, saddles, furniture, width):
     # there to a cell and a half beyond is looked at (a cell of slack for the rounding).
     return cells_in_rings(mask, row0, col0, width, np.asarray(saddle_cells, dtype=np.int64),
                           saddles - 1.0, saddles + 1.5)
+
+
+def without_cracks(saddles, side_peaks, max_saddle):
+    """The borders' saddles and side widths with the cracks' left out, for :func:`fuse_by_saddle`.
+
+    A crack is a border whose saddle is at most ``max_saddle`` (cells): free space narrower
+    than the narrowest passage joins the two basins, such as a hole in a scanned wall, but no
+    robot passes it and no person draws a room boundary's opening there. A crack then scores
+    0, so it never fuses its two regions, and its side widths are 0, so that where the regions
+    also meet across a real opening (a door beside the hole), the joined border is judged by the
+    opening's own widths, not by the rooms' widths the crack reaches.
+    On the shared benchmark half no figure changes; with 3 % of the wall faces freed at random
+    (`make redrawn`) lab_ipa's corridor no longer joins a room through a hole (plain P 89.1 ->
+    95.3, the undrawn map's 95.5).
+
+    Returns
+    -------
+    saddles : ndarray of float64, shape (len(pairs),)
+    side_peaks : ndarray of float64, shape (len(pairs), 2)
+    """
+    crack = saddles <= max_saddle
+    if not crack.any():
+        return saddles, side_peaks
+    return np.where(crack, 0.0, saddles), np.where(crack[:, None], 0.0, side_peaks)
 
 
 def near_border_widths(basin_labels, distance, pairs, reach_cells):

@@ -545,3 +545,14 @@ def test_a_fused_border_is_between_wall_ends_where_its_widest_part_is():
                        wall_ends=np.array(ends))
         assert partition.find(1) == partition.find(2)
         assert (partition.find(0) == partition.find(1)) == fused
+
+
+def test_a_crack_neither_fuses_nor_widens_a_border():
+    from segmap.fusion import without_cracks
+
+    saddles = np.array([1.0, 2.0, 2.5, 10.0])
+    widths = np.array([[30.0, 20.0], [5.0, 6.0], [7.0, 8.0], [11.0, 12.0]])
+    kept_saddles, kept_widths = without_cracks(saddles, widths, 2.0)
+    assert kept_saddles.tolist() == [0.0, 0.0, 2.5, 10.0]
+    assert kept_widths.tolist() == [[0.0, 0.0], [0.0, 0.0], [7.0, 8.0], [11.0, 12.0]]
+    assert saddles[0] == 1.0 and widths[0, 0] == 30.0  # the caller's arrays stay as they were
