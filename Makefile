@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 PIP_QUIET ?= -q
 
-.PHONY: run test bench eval ablation scenes turned rescaled figures clean
+.PHONY: run test bench eval ablation scenes turned redrawn figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -54,5 +54,5 @@ scenes: $(STAMP)
 turned: $(STAMP)
 	$(BIN)/python tools/turned.py
 
-rescaled: $(STAMP)
-	$(BIN)/python tools/rescaled.py
+redrawn: $(STAMP)
+	$(BIN)/python tools/redrawn.py

@@ -12,7 +12,7 @@ import pytest
 from conftest import REPO
 from segmap import fusion
 from segmap.api import segment
-from segmap.grid import FREE
+from segmap.grid import FREE, OCCUPIED, OccupancyGrid
 from segmap.params import resolve_params
 
 import synthetic
@@ -33,7 +33,7 @@ border_features = _tool("border_features")
 wall_eval = _tool("wall_eval")
 scenes = _tool("scenes")
 turned = _tool("turned")
-rescaled = _tool("rescaled")
+redrawn = _tool("redrawn")
 PARAMS = resolve_params(REPO / "configs" / "default.yaml")
 
 
@@ -130,8 +130,8 @@ def test_a_turned_ground_truth_keeps_its_rooms_apart(degrees):
 def test_a_rescaled_map_keeps_its_walls_and_its_labels_go_back_cell_for_cell(scale):
     rng = np.random.default_rng(int(4 * scale))
     free = rng.random((31, 47)) > 0.2
-    rescaled_free = rescaled.rescaled_free(free, scale)
-    back = rescaled.labels_back(rescaled_free.astype(np.int32), scale, free.shape)
+    rescaled_free = redrawn.rescaled_free(free, scale)
+    back = redrawn.labels_back(rescaled_free.astype(np.int32), scale, free.shape)
     assert back.shape == free.shape
     if scale < 1:
         # Split cells: the same map, cell for cell.
@@ -142,3 +142,35 @@ def test_a_rescaled_map_keeps_its_walls_and_its_labels_go_back_cell_for_cell(sca
         assert rescaled_free.shape == (-(-31 // scale), -(-47 // scale))
         assert not (back.astype(bool) & ~free).any()
         assert back[:scale, :scale].all() == free[:scale, :scale].all()
+
+
+def test_thicker_walls_and_holed_walls_change_only_the_cells_beside_a_wall():
+    from scipy import ndimage
+    rng = np.random.default_rng(3)
+    free = ~ndimage.binary_dilation(rng.random((60, 80)) < 0.01, iterations=2)
+    thicker = redrawn.thicker_walls(free, 0.1)
+    # Every cell within 0.1 m (two cells) of an obstacle is occupied now, and no other.
+    assert np.array_equal(thicker, ndimage.distance_transform_edt(free) > 2)
+    holed = redrawn.holed_walls(free, 0.3)
+    freed = holed & ~free
+    assert freed.any()
+    assert np.all(ndimage.binary_dilation(free, np.ones((3, 3), dtype=bool))[freed])
+    assert np.array_equal(holed, redrawn.holed_walls(free, 0.3))  # seeded
+
+
+def test_a_hole_in_a_wall_is_no_opening():
+    # lab_ipa's walls are a cell thick; with 3 % of the wall faces freed, holes join its corridor
+    # to the rooms beside it. Through a hole no robot passes: the corridor's pieces still fuse
+    # across the corridor (without the crack rule P fell from 95.5 to 89.1).
+    from segmap.evaluation import evaluate_pair, read_ground_truth
+    folder = redrawn.BENCHMARK / "maps"
+    if not folder.is_dir():
+        pytest.skip(f"no benchmark at {folder}")
+    truth = read_ground_truth(redrawn.BENCHMARK / "ground_truth" / "lab_ipa.png")
+    free = redrawn.read_grey(folder / "lab_ipa.png") > redrawn.FREE_ABOVE
+    precision = []
+    for drawn in (free, redrawn.holed_walls(free, 0.03)):
+        cells = np.where(drawn, FREE, OCCUPIED).astype(np.uint8)
+        labels = segment(OccupancyGrid(cells, 0.05), PARAMS).labels
+        precision.append(evaluate_pair(labels, truth)["bormann_precision"])
+    assert precision[1] > precision[0] - 0.005
