@@ -39,7 +39,6 @@ import numpy as np
 from scipy import ndimage
 
 ROOT = Path(__file__).resolve().parents[1]
-BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark"
 sys.path.insert(0, str(ROOT))
 
 from segmap.api import segment  # noqa: E402
@@ -47,9 +46,9 @@ from segmap.evaluation import (evaluate_pair, ground_truth_rooms, read_ground_tr
                                read_grey)
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
+# The benchmark half as `make turned` reads it: where it lies, its cell size, its free grey.
+from turned import BENCHMARK, FREE_ABOVE, RESOLUTION  # noqa: E402
 
-RESOLUTION = 0.05
-FREE_ABOVE = 250  # the benchmark's maps: free iff grey > 250
 #: Benchmark cells per new cell along each axis: 2 is a 0.1 m grid, 0.5 a 0.025 m one.
 SCALES = (1.0, 2.0, 0.5)
 #: Metres added to every wall on each side: a wall scanned 0.1 m and 0.2 m thicker.
