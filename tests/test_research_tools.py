@@ -174,3 +174,16 @@ def test_a_hole_in_a_wall_is_no_opening():
         labels = segment(OccupancyGrid(cells, 0.05), PARAMS).labels
         precision.append(evaluate_pair(labels, truth)["bormann_precision"])
     assert precision[1] > precision[0] - 0.005
+
+
+def test_a_scan_sees_only_the_surfaces_of_obstacles():
+    from scipy import ndimage
+    from segmap.grid import UNKNOWN
+    free = np.ones((40, 50), dtype=bool)
+    free[:8] = free[:, :8] = False
+    free[20:30, 20:32] = False  # a block 0.5 m deep
+    cells = redrawn.surfaces_seen(free, 0.1)
+    assert np.array_equal(cells == FREE, free)
+    # Occupied within two cells of the free space, unknown behind.
+    assert np.array_equal(cells == OCCUPIED, ~free & (ndimage.distance_transform_edt(~free) <= 2))
+    assert (cells[22:28, 22:30] == UNKNOWN).all() and (cells[:5, :5] == UNKNOWN).all()

@@ -15,6 +15,9 @@ a dark surface. Each map of the shared benchmark half is segmented
   distance of an obstacle occupied;
 * with holes in its walls (``--holes``, a share): that share of the obstacle
   cells beside free space freed, at random (seeded);
+* as a ROS map draws a scan (``--surfaces``, metres): the obstacles occupied
+  only within that distance of the free space, unknown behind (outside the
+  building, inside thick walls and furniture);
 
 and the labels are taken back to the benchmark's own grid (each coarse cell's
 label to its block; each fine block's first cell) and scored with
@@ -44,7 +47,7 @@ sys.path.insert(0, str(ROOT))
 from segmap.api import segment  # noqa: E402
 from segmap.evaluation import (evaluate_pair, ground_truth_rooms, read_ground_truth,  # noqa: E402
                                read_grey)
-from segmap.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: E402
+from segmap.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
 # The benchmark half as `make turned` reads it: where it lies, its cell size, its free grey.
 from turned import BENCHMARK, FREE_ABOVE, RESOLUTION  # noqa: E402
@@ -55,6 +58,8 @@ SCALES = (1.0, 2.0, 0.5)
 THICKER = (0.05, 0.1)
 #: Shares of the wall faces freed.
 HOLES = (0.03,)
+#: Metres of an obstacle's surface a scan sees, the rest of it unknown as in a ROS map.
+SURFACES = (0.1,)
 
 
 def rescaled_free(free, scale):
@@ -99,10 +104,10 @@ def holed_walls(free, share, seed=0):
     return free | (faces & (np.random.default_rng(seed).random(free.shape) < share))
 
 
-def drawings(scales, thicker, holes):
+def drawings(scales, thicker, holes, surfaces):
     """The redrawings of a run, in the table's order: ``(kind, value)``."""
     return ([("scale", scale) for scale in scales] + [("thicker", m) for m in thicker]
-            + [("holes", share) for share in holes])
+            + [("holes", share) for share in holes] + [("surfaces", m) for m in surfaces])
 
 
 def drawing_name(drawing):
@@ -110,32 +115,45 @@ def drawing_name(drawing):
     if kind == "scale":
         return f"{RESOLUTION * value:g} m a cell"
     if kind == "thicker":
-        return f"walls {value:g} m thicker on each side"
+        return f"obstacles {value:g} m thicker on each side"
+    if kind == "surfaces":
+        return f"obstacles unknown beyond {value:g} m of their surface"
     return f"{100 * value:g} % of wall faces freed"
 
 
+def surfaces_seen(free, metres):
+    """The cells of a map of ``free`` that a scan draws: free, occupied within ``metres`` of the
+    free space (the surfaces a beam hits), unknown behind them."""
+    cells = np.where(free, FREE, OCCUPIED).astype(np.uint8)
+    cells[ndimage.distance_transform_edt(~free) * RESOLUTION > metres + 1e-9] = UNKNOWN
+    return cells
+
+
 def redrawn(free, drawing):
-    """The free cells and cell size of ``free`` redrawn as ``drawing`` says."""
+    """The cells and cell size of ``free`` redrawn as ``drawing`` says."""
     kind, value = drawing
+    if kind == "surfaces":
+        return surfaces_seen(free, value), RESOLUTION
     if kind == "scale":
-        return rescaled_free(free, value), RESOLUTION * value
-    if kind == "thicker":
-        return thicker_walls(free, value), RESOLUTION
-    return holed_walls(free, value), RESOLUTION
+        drawn, resolution = rescaled_free(free, value), RESOLUTION * value
+    elif kind == "thicker":
+        drawn, resolution = thicker_walls(free, value), RESOLUTION
+    else:
+        drawn, resolution = holed_walls(free, value), RESOLUTION
+    return np.where(drawn, FREE, OCCUPIED).astype(np.uint8), resolution
 
 
 def score_one(job):
     """R, P, MCC and region count of one map in one drawing, and the ceiling's R, P, MCC."""
     map_path, gt_path, drawing, config = job
     free = read_grey(map_path) > FREE_ABOVE
-    drawn, resolution = redrawn(free, drawing)
+    cells, resolution = redrawn(free, drawing)
     scale = drawing[1] if drawing[0] == "scale" else 1
-    cells = np.where(drawn, FREE, OCCUPIED).astype(np.uint8)
     result = segment(OccupancyGrid(cells, resolution), resolve_params(config))
     truth = read_ground_truth(gt_path)
-    metrics = evaluate_pair(labels_back(result.labels, scale, free.shape), truth)
+    metrics = evaluate_pair(labels_back(result.labels_in_image_frame(), scale, free.shape), truth)
     # The ground truth's own rooms on the cells the redrawn map keeps free.
-    kept = labels_back(drawn, scale, free.shape)
+    kept = labels_back(cells == FREE, scale, free.shape)
     ceiling = evaluate_pair(np.where(kept, ground_truth_rooms(truth), 0), truth)
     keys = ("bormann_recall", "bormann_precision", "maoris_mcc")
     return (Path(map_path).stem, drawing, *(metrics[key] for key in keys), result.n_regions,
@@ -152,20 +170,23 @@ def main(argv=None):
                         help="metres added to every wall on each side")
     parser.add_argument("--holes", type=float, nargs="*", default=list(HOLES),
                         help="share of the wall faces freed")
+    parser.add_argument("--surfaces", type=float, nargs="*", default=list(SURFACES),
+                        help="metres of each obstacle's surface kept occupied, the rest unknown")
     parser.add_argument("--per-map", action="store_true", help="a row per map and drawing too")
     args = parser.parse_args(argv)
     for scale in args.scales:
         whole = scale if scale >= 1 else 1 / scale
         if scale <= 0 or abs(whole - round(whole)) > 1e-9:
             parser.error(f"scale {scale:g}: an integer or the inverse of one")
-    if any(m < 0 for m in args.thicker) or any(not 0 <= share <= 1 for share in args.holes):
-        parser.error("--thicker takes metres >= 0, --holes shares in [0, 1]")
+    if (any(m < 0 for m in args.thicker) or any(not 0 <= share <= 1 for share in args.holes)
+            or any(m <= 0 for m in args.surfaces)):
+        parser.error("--thicker takes metres >= 0, --holes shares in [0, 1], --surfaces metres > 0")
     folder = BENCHMARK / args.variant
     if not folder.is_dir():
         print(f"redrawn: skipped, no benchmark at {folder.relative_to(ROOT.parent)}")
         return 0
     names = sorted(path.name for path in folder.glob("*.png"))
-    runs = drawings(args.scales, args.thicker, args.holes)
+    runs = drawings(args.scales, args.thicker, args.holes, args.surfaces)
     jobs = [(folder / name, BENCHMARK / "ground_truth" / name, drawing, args.config)
             for drawing in runs for name in names]
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
