@@ -40,7 +40,7 @@ CLUTTER_WITHIN_SIGMA = True
 #: thinner than a wall as if it were a wall's half thickness: a speck of scan noise 5 cm across
 #: is noise at any resolution, but measured in cells of 0.025 m its disc is half as wide as in
 #: cells of 0.05 m, so that specks and chair legs turned from clutter into structure and split
-#: furnished rooms (`make rescaled`).
+#: furnished rooms (`make redrawn`).
 THINNEST_WALL = 0.1
 
 #: Radius, in standard deviations, of the disc holding 99 % of a 2-D Gaussian's
