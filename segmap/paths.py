@@ -819,12 +819,19 @@ def region_centres(segmentation):
 def representative_basins(segmentation):
     """The basin whose mode is each region's centre (the region's densest basin)."""
     ms, working = segmentation.mean_shift, segmentation.working
-    out = np.zeros(len(segmentation.regions), dtype=np.int64)
-    for k, region in enumerate(segmentation.regions):
-        basins = np.asarray(region.basins, dtype=np.int64)
-        rows, cols = working.cell_centres(ms.basin_mode[basins])
-        out[k] = basins[int(np.argmin(np.hypot(rows - region.row, cols - region.col)))]
-    return out
+    regions = segmentation.regions
+    if not regions:
+        return np.zeros(0, dtype=np.int64)
+    # All regions at once (a map may have hundreds): each region's basins in their
+    # order, the nearest mode first and, among equally near ones, the first listed.
+    counts = np.array([len(region.basins) for region in regions], dtype=np.int64)
+    basins = np.concatenate([np.asarray(region.basins, dtype=np.int64) for region in regions])
+    owner = np.repeat(np.arange(len(regions)), counts)
+    centres = region_centres(segmentation)
+    rows, cols = working.cell_centres(ms.basin_mode[basins])
+    distance = np.hypot(rows - centres[owner, 0], cols - centres[owner, 1])
+    order = np.lexsort((np.arange(basins.size), distance, owner))
+    return basins[order[np.r_[0, np.cumsum(counts)[:-1]]]]
 
 
 # -- paths.json ------------------------------------------------------------------------
