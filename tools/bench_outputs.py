@@ -5,7 +5,8 @@ On the shared benchmark maps (bare images, ``--resolution 0.05
 
 * outputs: per map the warm ``segment()`` time, the time of all output files
   (``writers.render_outputs``) and its ratio (target: <= 0.5), with the
-  share of each file; then the same on the real deployments of
+  share of each file, each time the least of at least ``--repeats`` runs
+  and of :data:`TIMING_BUDGET` seconds of runs; then the same on the real deployments of
   ../shared/datasets/real_maps;
 * ``segmap segment`` over the ten maps in one process, process start
   included: seconds per map (best of 3; target <= 0.3 s);
@@ -52,13 +53,27 @@ from segmap.params import resolve_params  # noqa: E402
 LOAD = {"resolution": 0.05, "free_above": 250}
 
 
-def best_of(repeats, func):
-    """The least wall time of ``repeats`` calls of ``func`` and its last result."""
-    best, result = np.inf, None
-    for _ in range(repeats):
+#: Seconds of runs each timed quantity gets at least (``best_of``'s ``budget``): a 20 ms
+#: map timed three times drew ratios of 0.42 to 0.61 from one run to the next, its
+#: segment() alone 20 to 30 ms; the least of a third of a second of runs varies far less.
+TIMING_BUDGET = 0.3
+#: The most runs a budget asks for.
+MAX_RUNS = 50
+
+
+def best_of(repeats, func, budget=0.0):
+    """The least wall time of ``func``'s calls and its last result.
+
+    ``func`` is called ``repeats`` times, and more while the calls so far
+    took less than ``budget`` seconds in all (at most :data:`MAX_RUNS`), so a
+    short call is timed often enough for its least time to settle.
+    """
+    best, result, spent, runs = np.inf, None, 0.0, 0
+    while runs < repeats or (spent < budget and runs < MAX_RUNS):
         start = time.perf_counter()
         result = func()
-        best = min(best, time.perf_counter() - start)
+        took = time.perf_counter() - start
+        best, spent, runs = min(best, took), spent + took, runs + 1
     return best, result
 
 
@@ -101,6 +116,16 @@ def file_times(segmentation):
         for name, func in saved.items():
             setattr(writers, name, func)
     return total, spent
+
+
+def least_file_times(segmentation, repeats):
+    """:func:`file_times` of the fastest of at least ``repeats`` runs (and
+    :data:`TIMING_BUDGET` seconds of them)."""
+    runs = [file_times(segmentation)]
+    while len(runs) < repeats or (sum(r[0] for r in runs) < TIMING_BUDGET
+                                  and len(runs) < MAX_RUNS):
+        runs.append(file_times(segmentation))
+    return min(runs, key=lambda run: run[0])
 
 
 # -- a hand-written PNG encoder, for the comparison only ---------------------------------
@@ -243,16 +268,17 @@ def main():
         return
     args, paths, params = setup
 
-    print("Outputs against segment(), warm, best of", args.repeats)
+    print(f"Outputs against segment(), warm, best of {args.repeats} runs and at least "
+          f"{TIMING_BUDGET} s of runs")
     parts = ("images", "planner", "graph", "geojson", "paths.json", "routing.npz")
     print(f"{'map':<18} {'segment':>8} {'outputs':>8} {'ratio':>6} | "
           + " ".join(f"{p:>11}" for p in parts))
     segmentations, ratios, seg_total, out_total = [], [], 0.0, 0.0
     for path in paths:
         grid = load_map(path, **LOAD)
-        seg_time, segmentation = best_of(args.repeats, lambda: segment(grid, params))
-        runs = [file_times(segmentation) for _ in range(args.repeats)]
-        out_time, spent = min(runs, key=lambda run: run[0])
+        seg_time, segmentation = best_of(args.repeats, lambda: segment(grid, params),
+                                         TIMING_BUDGET)
+        out_time, spent = least_file_times(segmentation, args.repeats)
         segmentations.append((path.stem, segmentation))
         ratios.append(out_time / seg_time)
         seg_total += seg_time
@@ -271,9 +297,9 @@ def main():
                 print(f"  {path.parent.name}: not measured ({error})")
                 continue
             segment(grid, params)  # the first run of a large map pays for its memory
-            seg_time, segmentation = best_of(args.repeats, lambda: segment(grid, params))
-            out_time, spent = min((file_times(segmentation) for _ in range(args.repeats)),
-                                  key=lambda run: run[0])
+            seg_time, segmentation = best_of(args.repeats, lambda: segment(grid, params),
+                                             TIMING_BUDGET)
+            out_time, spent = least_file_times(segmentation, args.repeats)
             print(f"{path.parent.name[:18]:<18} {seg_time:>8.3f} {out_time:>8.3f} "
                   f"{out_time / seg_time:>6.2f} | "
                   + " ".join(f"{spent.get(p, 0.0):>11.3f}" for p in parts))

@@ -46,6 +46,7 @@ MAORIS_REQUIREMENT = "maoris-py==0.0.1"
 sys.path.insert(0, str(ROOT))
 
 FREE_ABOVE = 250  # the benchmark's maps: free iff grey > 250
+from bench_outputs import MAX_RUNS, TIMING_BUDGET  # noqa: E402
 RESOLUTION = 0.05
 
 # The targets of issue 13, item 3.
@@ -213,7 +214,11 @@ def compare(maps, maoris_folder, repeats):
 
 
 def stage_split(maps, repeats):
-    """Per map: best-of-``repeats`` seconds of loading, ``segment()`` and writing all outputs."""
+    """Per map: the least seconds of loading, ``segment()`` and writing all outputs.
+
+    Each of at least ``repeats`` runs does all three; a map whose runs take
+    less than ``TIMING_BUDGET`` seconds of ``segment()`` in all runs more.
+    """
     from segmap.api import segment
     from segmap.io import load_map
     from segmap.params import resolve_params
@@ -226,7 +231,9 @@ def stage_split(maps, repeats):
         write_segmentation(segment(grid, params), Path(scratch) / "warm")
         for path in maps:
             load, seg, write = [], [], []
-            for run in range(repeats):
+            run = 0
+            # At least TIMING_BUDGET seconds of segment() runs, as bench_outputs times them.
+            while run < repeats or (sum(seg) < TIMING_BUDGET and run < MAX_RUNS):
                 clock = time.perf_counter()
                 grid = load_map(path, resolution=RESOLUTION, free_above=FREE_ABOVE)
                 load.append(time.perf_counter() - clock)
@@ -236,6 +243,7 @@ def stage_split(maps, repeats):
                 clock = time.perf_counter()
                 write_segmentation(result, Path(scratch) / f"{path.stem}-{run}")
                 write.append(time.perf_counter() - clock)
+                run += 1
             rows.append((path.stem, min(load), min(seg), min(write)))
     return rows
 
@@ -300,7 +308,8 @@ def main(argv=None):
           f"{one_map - warm:.2f} s per command, {(one_map - warm) / count:.3f} s of each of the "
           f"{count} maps  [a one-map command on {smallest}: {one_map:.2f} s; the same work warm in "
           f"one process: {warm:.2f} s]")
-    print(f"\nPer map in this process, best of {args.repeats}: load_map, segment(), writing all outputs")
+    print(f"\nPer map in this process, best of {args.repeats} runs and at least {TIMING_BUDGET} s of "
+          "segment() runs: load_map, segment(), writing all outputs")
     print(f"{'map':<18} {'load s':>8} {'segment s':>10} {'write s':>8} {'write/segment':>14}")
     for name, load, seg, write in rows:
         print(f"{name:<18} {load:>8.3f} {seg:>10.3f} {write:>8.3f} {write / seg:>14.2f}")
