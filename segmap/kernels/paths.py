@@ -178,13 +178,15 @@ def block_centres(passable, distance, steps, factor, working_width):
     cols = np.empty(n)
     blocked = np.empty(n, dtype=np.int64)
     count = 0
-    for w in range(n):
-        r = w // working_width
-        rows[w] = r * factor + half
-        cols[w] = (w - r * working_width) * factor + half
-        if steps[w] >= 0 and _point_clearance(passable, distance, rows[w], cols[w]) < 0.0:
-            blocked[count] = w
-            count += 1
+    # Row by row: a division per cell took half the time.
+    for r in range(n // working_width):
+        centre_r = r * factor + half
+        for w in range(r * working_width, (r + 1) * working_width):
+            rows[w] = centre_r
+            cols[w] = (w - r * working_width) * factor + half
+            if steps[w] >= 0 and _point_clearance(passable, distance, centre_r, cols[w]) < 0.0:
+                blocked[count] = w
+                count += 1
     return rows, cols, blocked[:count]
 
 
