@@ -525,3 +525,20 @@ def test_routes_under_other_parameters(changes):
         route = planner.route(start, goal)
         assert_path_free(segmentation.passable, route.rows, route.cols)
         assert planner.route(goal, start).regions == route.regions[::-1]
+
+
+def test_each_region_centre_comes_from_its_nearest_mode():
+    # The representative of a region is the basin whose mode lies nearest to the region's
+    # centre, the first listed of equally near ones: checked region by region against the
+    # vectorised choice, on a map whose regions hold many basins each.
+    from segmap.paths import representative_basins
+
+    result = segment(office(), Params())
+    ms, working = result.mean_shift, result.working
+    assert any(len(region.basins) > 1 for region in result.regions)
+    chosen = representative_basins(result)
+    for region, basin in zip(result.regions, chosen.tolist()):
+        rows, cols = working.cell_centres(ms.basin_mode[np.asarray(region.basins)])
+        gaps = np.hypot(rows - region.row, cols - region.col)
+        assert basin in region.basins
+        assert basin == region.basins[int(np.argmin(gaps))]
