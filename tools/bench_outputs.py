@@ -119,13 +119,17 @@ def file_times(segmentation):
 
 
 def least_file_times(segmentation, repeats):
-    """:func:`file_times` of the fastest of at least ``repeats`` runs (and
-    :data:`TIMING_BUDGET` seconds of them)."""
-    runs = [file_times(segmentation)]
-    while len(runs) < repeats or (sum(r[0] for r in runs) < TIMING_BUDGET
-                                  and len(runs) < MAX_RUNS):
-        runs.append(file_times(segmentation))
-    return min(runs, key=lambda run: run[0])
+    """:func:`file_times` of the fastest of the runs :func:`best_of` makes (at least ``repeats``
+    and :data:`TIMING_BUDGET` seconds of them)."""
+    fastest = [np.inf, None]
+
+    def run():
+        total, spent = file_times(segmentation)
+        if total < fastest[0]:
+            fastest[:] = total, spent
+
+    best_of(repeats, run, TIMING_BUDGET)
+    return tuple(fastest)
 
 
 # -- a hand-written PNG encoder, for the comparison only ---------------------------------

@@ -45,8 +45,9 @@ MAORIS_DIR = ROOT / "out" / "bench" / "maoris-py"
 MAORIS_REQUIREMENT = "maoris-py==0.0.1"
 sys.path.insert(0, str(ROOT))
 
-FREE_ABOVE = 250  # the benchmark's maps: free iff grey > 250
 from bench_outputs import MAX_RUNS, TIMING_BUDGET  # noqa: E402
+
+FREE_ABOVE = 250  # the benchmark's maps: free iff grey > 250
 RESOLUTION = 0.05
 
 # The targets of issue 13, item 3.
