@@ -25,6 +25,7 @@ BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark" / "maps"
 sys.path.insert(0, str(ROOT))
 
 from segmap.allocator import keep_freed_memory  # noqa: E402
+from segmap.openmp import shorten_idle_spin  # noqa: E402
 from segmap.api import segment  # noqa: E402
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: E402
 from segmap.io import load_map  # noqa: E402
@@ -91,6 +92,7 @@ def big_map_run():
     """Warm time and peak memory of the 5000 x 5000 map, in a process of its own."""
     code = ("import resource, time, sys; sys.path.insert(0, 'tools');"
             "from segmap.allocator import keep_freed_memory; keep_freed_memory();"
+            "from segmap.openmp import shorten_idle_spin; shorten_idle_spin();"
             "from bench import lattice_map, params; from segmap.api import segment;"
             "g = lattice_map(); p = params(); segment(g.__class__(g.cells[:600, :600], g.resolution), p);"
             "t = time.perf_counter(); s = segment(g, p); total = time.perf_counter() - t;"
@@ -151,6 +153,7 @@ def main():
     parser.add_argument("--quick", action="store_true", help="skip the 5000 x 5000 map")
     args = parser.parse_args()
     keep_freed_memory()  # as in a segmap process
+    shorten_idle_spin()
     paths = benchmark_maps()
     print(f"threads available: {os.cpu_count()}; config: {CONFIG.name if CONFIG.exists() else 'defaults'}")
     if paths:

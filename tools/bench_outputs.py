@@ -48,6 +48,7 @@ from segmap.api import segment  # noqa: E402
 from segmap.errors import SegmapError  # noqa: E402
 from segmap.grid import UNKNOWN  # noqa: E402
 from segmap.io import load_map  # noqa: E402
+from segmap.openmp import shorten_idle_spin  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
 
 LOAD = {"resolution": 0.05, "free_above": 250}
@@ -245,9 +246,9 @@ def cli_seconds_per_map(paths, repeats=3):
 def benchmark_run(tool, description):
     """A timing tool's set-up over the shared benchmark maps, as a segmap process has it.
 
-    Parses ``--repeats``, keeps freed memory as the ``segmap`` command does
-    and runs one map and its outputs, so every kernel is compiled or loaded
-    before timing.
+    Parses ``--repeats``, keeps freed memory and shortens OpenMP's idle spin as the
+    ``segmap`` command does, and runs one map and its outputs, so every kernel is
+    compiled or loaded before timing.
 
     Returns
     -------
@@ -257,6 +258,7 @@ def benchmark_run(tool, description):
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     keep_freed_memory()
+    shorten_idle_spin()
     paths = sorted(BENCHMARK.glob("*.png")) if BENCHMARK.is_dir() else []
     if not paths:
         print(f"{tool}: no benchmark maps (../shared absent); nothing measured")

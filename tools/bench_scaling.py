@@ -133,6 +133,9 @@ def worker(map_path, repeats, system_allocator=False):
 
     if not system_allocator:
         keep_freed_memory()
+    from segmap.openmp import shorten_idle_spin
+
+    shorten_idle_spin()  # as the segmap command does
 
     from segmap.api import segment
     from segmap.errors import SegmapError

@@ -220,10 +220,16 @@ def stage_split(maps, repeats):
     Each of at least ``repeats`` runs does all three; a map whose runs take
     less than ``TIMING_BUDGET`` seconds of ``segment()`` in all runs more.
     """
+    from segmap.allocator import keep_freed_memory
     from segmap.api import segment
     from segmap.io import load_map
+    from segmap.openmp import shorten_idle_spin
     from segmap.params import resolve_params
     from segmap.writers import write_segmentation
+
+    # As the segmap command sets its process up, before this process's first kernel.
+    keep_freed_memory()
+    shorten_idle_spin()
 
     params = resolve_params(CONFIG if CONFIG.exists() else None)
     rows = []

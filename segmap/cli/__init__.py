@@ -13,6 +13,7 @@ import click
 
 from ..allocator import keep_freed_memory
 from ..errors import SegmapError
+from ..openmp import shorten_idle_spin
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
@@ -66,7 +67,8 @@ class LazyGroup(click.Group):
         about 0.1 s and 0.2 s of every warm ``segmap segment`` run on
         Freiburg101. The heap is frozen again as the process ends. The C
         allocator keeps freed memory for the next large arrays
-        (:func:`segmap.allocator.keep_freed_memory`). atexit
+        (:func:`segmap.allocator.keep_freed_memory`), and idle OpenMP workers
+        spin less before they sleep (:func:`segmap.openmp.shorten_idle_spin`). atexit
         handlers, flushing and the exit code are as before. Given ``args``
         (as click's test runner does), or outside standalone mode, the
         collector is left alone.
@@ -75,6 +77,7 @@ class LazyGroup(click.Group):
             return super().main(args, **kwargs)
         self._entry_point = True
         keep_freed_memory()
+        shorten_idle_spin()
         gc.disable()
         try:
             return super().main(args, **kwargs)
