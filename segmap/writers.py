@@ -265,18 +265,24 @@ def overlay_index(labels, cells, centres, marker_radius=None, index=None):
     fill = 3 * (_n_labels(labels) + 1)
     height, width = labels.shape
     radius = marker_radius or max(2, int(round(min(height, width) / 150)))
-    for row, col in centres:
-        r, c = int(round(row)), int(round(col))
-        r0, r1 = max(r - radius, 0), min(r + radius + 1, height)
-        c0, c1 = max(c - radius, 0), min(c + radius + 1, width)
-        if r0 >= r1 or c0 >= c1:
-            continue
-        rr, cc = np.ogrid[r0:r1, c0:c1]
-        disc = (rr - r) ** 2 + (cc - c) ** 2 <= radius ** 2
-        ring = disc & ((rr - r) ** 2 + (cc - c) ** 2 > (radius - 1.5) ** 2)
-        patch = index[r0:r1, c0:c1]
-        patch[disc] = fill
-        patch[ring] = fill + 1
+    centres = np.rint(np.asarray(centres, dtype=np.float64).reshape(-1, 2)).astype(np.int64)
+    if centres.size == 0:
+        return index
+    # Every marker's pixels at once (a map may have hundreds of regions): a disc of fill with a
+    # ring, where markers overlap the later centre's pixel on top, as drawing them in turn would.
+    dr, dc = np.mgrid[-radius:radius + 1, -radius:radius + 1]
+    gap = dr ** 2 + dc ** 2
+    disc = gap <= radius ** 2
+    value = np.where(gap > (radius - 1.5) ** 2, fill + 1, fill)[disc]
+    rows = centres[:, :1] + dr[disc]
+    cols = centres[:, 1:] + dc[disc]
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    pixel = (rows * width + cols)[inside]
+    value = np.broadcast_to(value, rows.shape)[inside]
+    # A pixel's last entry, in centre order, is the one drawn last: the first one backwards.
+    pixel, value = pixel[::-1], value[::-1]
+    _, last = np.unique(pixel, return_index=True)
+    np.put(index, pixel[last], value[last])
     return index
 
 

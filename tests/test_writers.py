@@ -95,6 +95,21 @@ def test_overlay_marks_each_centre_with_a_white_disc_in_a_dark_ring():
     assert tuple(rgb[5, 5]) == (255, 255, 255) and index[5, 5] == 0     # free, no region
 
 
+def test_overlapping_markers_are_drawn_in_centre_order_and_clipped_at_the_edge():
+    # The markers are drawn all at once; where two overlap, the later centre's lies on top, as
+    # drawing them one after the other would leave them, and a marker past the edge is cut.
+    labels = np.ones((20, 20), dtype=np.int32)
+    cells = np.full(labels.shape, FREE, dtype=np.uint8)
+    fill, ring = 3 * 2, 3 * 2 + 1
+    index = overlay_index(labels, cells, [(10.0, 8.0), (10.0, 12.0), (0.0, 19.0)],
+                          marker_radius=4)
+    assert index[10, 12] == fill and index[10, 8] == ring   # the second disc covers the first's
+    assert index[10, 4] == ring and index[10, 16] == ring   # each ring's far side
+    assert index[10, 3] == 3 * 1 + FREE                     # beyond both: the region
+    assert index[0, 19] == fill and index[4, 19] == ring    # the corner marker, cut at the edge
+    assert index[0, 14] == 3 * 1 + FREE
+
+
 def test_reading_a_png_map_imports_only_the_plugins_of_the_loaders_formats(tmp_path):
     # Image.init() would import all of Pillow's plugins, a cost of every run.
     image = tmp_path / "map.png"
