@@ -25,10 +25,10 @@ BENCHMARK = ROOT.parent / "shared" / "datasets" / "ipa_benchmark" / "maps"
 sys.path.insert(0, str(ROOT))
 
 from segmap.allocator import keep_freed_memory  # noqa: E402
-from segmap.openmp import shorten_idle_spin  # noqa: E402
 from segmap.api import segment  # noqa: E402
 from segmap.grid import FREE, OCCUPIED, OccupancyGrid  # noqa: E402
 from segmap.io import load_map  # noqa: E402
+from segmap.openmp import shorten_idle_spin  # noqa: E402
 from segmap.params import resolve_params  # noqa: E402
 
 CONFIG = ROOT / "configs" / "default.yaml"
