@@ -8,7 +8,8 @@ import numpy as np
 from .clearance import WorkingGrid, build_working_grid, known_part, outside_space
 from .grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, check_resolution
 from .kernels.labels import count_labels, distance_to_false, free_and_near_counts, lookup
-from .kernels.walls import between_wall_ends, borders_onto_openings
+from .kernels.walls import (across_fronts, between_wall_ends, borders_onto_openings,
+                            cells_beyond_fronts, front_lines)
 from .furniture import label_furniture
 from . import furniture as furniture_shapes  # its FURNITURE_ELONGATION, read when used (sweeps)
 from . import fusion
@@ -19,7 +20,7 @@ from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
 from . import stems as stem_shapes  # its CORRIDOR, read when used (the sweeps set it)
 from .stems import narrow_stems
-from .walls import WallLinesNear
+from .walls import WallLinesNear, WallParams, bay_fronts
 from .regions import (Partition, basin_image, build_regions, drop_scan_leaks, fill_free_space,
                       keep_regions_whole, label_adjacency, merge_small_regions, recount_cells,
                       refill_free_space)
@@ -147,7 +148,8 @@ def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance,
     return basin_labels
 
 
-def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None, walls=None):
+def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None, walls=None,
+                 fronts=None):
     """The basins grouped into regions: fusion by saddle, then small regions merged.
 
     ``furniture``: the map's freestanding furniture
@@ -159,12 +161,17 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     an opening a room boundary however wide (:data:`segmap.fusion.WALL_ENDS`);
     None judges every border by the fusion ratio.
 
+    ``fronts``: the fronts of rows of bays (:func:`segmap.walls.bay_fronts`), found from these
+    basins' borders when not given (with ``walls``); a border across one is kept like one
+    between wall ends (:data:`segmap.fusion.BAY_FRONTS`).
+
     Returns
     -------
     partition : Partition
     openings : tuple of ndarray
-        The borders kept apart between wall ends: their basins (n, 2) and openings (n, 4), for
-        :func:`segmap.kernels.walls.borders_onto_openings`.
+        The borders kept apart between wall ends or across a front: their basins (n, 2) and
+        openings (n, 4), for :func:`segmap.kernels.walls.borders_onto_openings`.
+    fronts : ndarray of float64, shape (m, 6)
     """
     n_basins = mean_shift.n_basins
     partition = Partition(n_basins)
@@ -173,9 +180,11 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     by_walls = (walls is not None and fusion.NARROWINGS and fusion.FURNITURE_PASSAGE is not None
                 and params.convex_fusion_below is not None)
     by_wall_ends = walls is not None and fusion.WALL_ENDS
+    by_fronts = walls is not None and fusion.BAY_FRONTS
     # The saddles' cells are for the fusion's rules only; without fusion no rule asks.
     adjacency = label_adjacency(basin_labels, distance,
-                                with_cells=fusing and (by_furniture or by_walls or by_wall_ends))
+                                with_cells=fusing and (by_furniture or by_walls or by_wall_ends
+                                                       or by_fronts))
     pairs, counts, saddles = adjacency[:3]
     if fusing:
         widths = near_border_widths(basin_labels, distance, pairs,
@@ -200,11 +209,22 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
                 return convexity.continues(a, b, stem_shapes.CORRIDOR) and not lines.between(
                     a, b, cell, regions_of)
 
-        wall_ends = None
+        wall_ends = np.zeros(len(pairs), dtype=bool)
+        openings = np.full((len(pairs), 4), np.nan)
         if by_wall_ends:
             scale = fusion.WALL_END / grid.resolution
             wall_ends, openings = between_wall_ends(walls, distance, basin_labels, pairs,
                                                     adjacency[3], scale, scale)
+        if by_fronts:
+            if fronts is None:
+                fronts = bay_fronts(walls, distance, adjacency[3], grid.resolution,
+                                    fusion.WALL_END, params.furniture_max_area)
+            if len(fronts):
+                across, front_openings = across_fronts(
+                    basin_labels, distance, pairs, adjacency[3], fronts,
+                    int(np.ceil(2 * fusion.WALL_END / grid.resolution)) + 2)
+                openings = np.where((across & ~wall_ends)[:, None], front_openings, openings)
+                wall_ends |= across
         fused_saddles, widths = without_cracks(saddles, widths,
                                                params.passage_width / 2 / grid.resolution)
         fuse_by_saddle(partition, pairs, fused_saddles, widths, params.fusion_ratio, convexity,
@@ -215,10 +235,19 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     merge_small_regions(partition, cell_counts, pairs, counts,
                         params.min_region_area / grid.resolution ** 2)
     kept = np.zeros(len(pairs), dtype=bool)
-    if fusing and by_wall_ends:
+    if fusing and (by_wall_ends or by_fronts):
         roots = partition.roots()
         kept = wall_ends & (roots[pairs[:, 0]] != roots[pairs[:, 1]])
-    return partition, (pairs[kept], openings[kept] if kept.any() else np.zeros((0, 4)))
+    fronts = np.zeros((0, 6)) if fronts is None else fronts
+    return partition, (pairs[kept], openings[kept] if kept.any() else np.zeros((0, 4))), fronts
+
+
+def _working_fronts(fronts, factor):
+    """Fronts (:func:`segmap.walls.bay_fronts`) in working cells: a map cell's centre r is at
+    (r + 0.5) / factor - 0.5 of the working grid."""
+    fronts = np.array(fronts, dtype=np.float64)
+    fronts[:, :4] = (fronts[:, :4] + 0.5) / factor - 0.5
+    return fronts
 
 
 def _regions_of_basins(partition):
@@ -296,33 +325,49 @@ def segment(grid, params=None):
                                            working.outside if params.unknown == "free" else None,
                                            furniture_shapes.FURNITURE_ELONGATION,
                                            params.fusion_reach)
-    partition, openings = group_basins(grid, params, mean_shift, basin_labels, distance,
-                                       furniture, working.map_obstacle)
+    partition, openings, fronts = group_basins(grid, params, mean_shift, basin_labels, distance,
+                                               furniture, working.map_obstacle)
     lap("merge")
 
-    if params.stem_ratio is not None and mean_shift.n_basins > 0:
+    if (params.stem_ratio is not None or len(fronts)) and mean_shift.n_basins > 0:
         # The sources give the basin labels again in one lookup; without them the stems' scratch
         # comes on top of both images, the peak memory of a large open map.
         del basin_labels
-        # On a working grid of the map's own cells its obstacles are the map's, whose distance
-        # is at hand: a second one would add eight bytes per cell to the peak memory.
-        working_distance = distance if working.factor == 1 else distance_to_false(
-            np.ascontiguousarray(~working.obstacle))
-        stems = narrow_stems(_coarse_regions(mean_shift, partition, working.shape),
-                             working_distance,
-                             ratio=params.stem_ratio,
-                             min_cells=params.min_region_area / working.resolution ** 2)
-        del working_distance
+        coarse_regions = _coarse_regions(mean_shift, partition, working.shape)
+        stems = np.zeros(working.shape, dtype=bool)
+        if params.stem_ratio is not None:
+            # On a working grid of the map's own cells its obstacles are the map's, whose
+            # distance is at hand: a second one would add eight bytes per cell to the peak
+            # memory.
+            working_distance = distance if working.factor == 1 else distance_to_false(
+                np.ascontiguousarray(~working.obstacle))
+            stems = narrow_stems(coarse_regions, working_distance, ratio=params.stem_ratio,
+                                 min_cells=params.min_region_area / working.resolution ** 2)
+            del working_distance
+        barrier = None
+        if len(fronts):
+            # The stretch of corridor in front of a bay that took it gets basins of its own, as
+            # a stem does, and the bay keeps its own: no shift crosses the front.
+            working_fronts = _working_fronts(fronts, working.factor)
+            strips = cells_beyond_fronts(coarse_regions, working_fronts,
+                                         fusion.WALL_END / working.resolution)
+            if strips.any():
+                stems |= strips
+                barrier = front_lines(working.shape, working_fronts, 0.75)
+            del strips
+        del coarse_regions
         if stems.any():
             covered = mean_shift.basin_of_cell >= 0
-            mean_shift = rerun_within(mean_shift, working, params, stems, reuse=True)
+            mean_shift = rerun_within(mean_shift, working, params, stems, reuse=True,
+                                      barrier=barrier)
             lap("stems")
             basin_labels = stem_basin_labels(working, mean_shift, sources, covered, fillable,
                                              distance, params.fill)
             del covered
             lap("fill")
-            partition, openings = group_basins(grid, params, mean_shift, basin_labels,
-                                               distance, furniture, working.map_obstacle)
+            partition, openings, _ = group_basins(grid, params, mean_shift, basin_labels,
+                                                  distance, furniture, working.map_obstacle,
+                                                  fronts)
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)

@@ -83,6 +83,20 @@ That also keeps a bay open onto a corridor along most of its front apart
 from it, though the mean-shift puts their border a little inside the bay.
 On the shared benchmark half the kernel puts 220 borders across such
 openings, 216 of them true room boundaries; the other 4 change no region.
+
+A row of bays ends at the line of its partitions. Bays open onto a corridor
+along their whole width (cubicles, booths, offices without a front wall) have
+no wall ends at their fronts, and the corridor in front of them has no
+clearance maximum of its own: each bay's basin takes the stretch of corridor
+in front of it. A person draws each bay's boundary on the line through the
+tips of the partitions, which stand side by side, thin, parallel and ending
+in line (:func:`segmap.walls.bay_fronts`: three or more in a row, part of the
+building's walls, none a door's jamb). The stretch a bay's region holds
+beyond its front is given basins of its own, with no shift across the front
+(as a stem is), and a border across a front is never fused (:data:`BAY_FRONTS`).
+On the shared benchmark half no front is found, plain, furnished or turned
+off the grid; on the drawn floors of ``make scenes`` bays open along 90 % and
+100 % of their width come out as drawn.
 """
 
 import functools
@@ -126,6 +140,12 @@ NARROWINGS = True
 #: front; :func:`segmap.kernels.walls.between_wall_ends`), is never fused. False judges it by the
 #: fusion ratio (for the ablation).
 WALL_ENDS = True
+#: A row of bays open onto a corridor along their whole width ends at its front, the line
+#: through its partitions' tips: a border across a front is never fused, and the stretch of
+#: corridor a bay's basin takes in front of it is given basins of its own
+#: (:func:`segmap.walls.bay_fronts`). False leaves rows of bays to the other rules (for the
+#: ablation).
+BAY_FRONTS = True
 #: The scale of a wall's end, metres: it runs on at least this far in line with the opening,
 #: with free space this near on both its sides (an interior wall is 0.1-0.3 m thick). 0.1 to 0.2
 #: give the same regions on the drawn floors of ``make scenes``; from 0.26 the 0.3 m stubs of bays

@@ -150,7 +150,7 @@ def run_mean_shift(working, params):
                      basin_mode=standing, stats=stats)
 
 
-def rerun_within(mean_shift, working, params, cells, reuse=False):
+def rerun_within(mean_shift, working, params, cells, reuse=False, barrier=None):
     """The mean-shift again, with ``cells`` shifting among themselves only.
 
     The cells of ``cells`` (and every cell whose convergence path passes
@@ -168,6 +168,10 @@ def rerun_within(mean_shift, working, params, cells, reuse=False):
         Write into ``mean_shift``'s arrays instead of copies of them, for a
         caller that has no more use for it: on a large map the copies are
         what the peak memory is made of.
+    barrier : ndarray of bool, shape working.shape, optional
+        Cells that take no part in the new mean-shift, so that no shift
+        crosses them: a line drawn across an opening parts the cells on
+        either side into basins of their own.
 
     Returns
     -------
@@ -181,6 +185,8 @@ def rerun_within(mean_shift, working, params, cells, reuse=False):
     # cells beyond it are not safe for it either way.
     height, width = working.shape
     safe_inside = working.safe & inside.reshape(working.shape)
+    if barrier is not None:
+        safe_inside &= ~barrier
     rows = np.flatnonzero(safe_inside.any(axis=1))
     cols = np.flatnonzero(safe_inside.any(axis=0))
     box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))

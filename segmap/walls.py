@@ -72,8 +72,8 @@ import numpy as np
 from .errors import SegmapError
 from .kernels.labels import (border_cells, distance_to_false, gaussian_smooth_nearest,
                              sobel_nearest)
-from .kernels.walls import (face_runs, line_openings, paint_pieces, piece_sides, snap_to_pieces,
-                            strongest_runs)
+from .kernels.walls import (face_runs, larger_pieces, line_openings, nearby_groups, paint_pieces,
+                            partition_tips, piece_sides, snap_to_pieces, strongest_runs)
 
 
 @dataclass(frozen=True)
@@ -755,3 +755,103 @@ class WallLinesNear:
         labels = side[index.reshape(near.shape)]
         counts = side_counts(labels, lines, self.reach_cells, kinds=(0, 1))
         return LineSides(counts, 2).separation(0, 1) > 0
+
+
+def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_area,
+               params=None):
+    """The fronts of rows of bays: lines through the tips of partitions that stand side by side.
+
+    Bays (cubicles, booths, offices without a front wall) open onto a corridor along their
+    whole width are walled off from each other by partitions, thin walls whose free ends stand
+    in a line. A person draws each bay's boundary along that line, across the opening from one
+    partition's tip to the next; the mean-shift does not, where the corridor has no clearance
+    maximum of its own. The partitions are found from the borders' saddles
+    (:func:`segmap.kernels.walls.partition_tips`): thin walls (free space within ``wall_end``
+    metres on both sides, as a wall's end is measured for :data:`segmap.fusion.WALL_ENDS`) that
+    end with nothing in line ahead (a door's jamb has the wall going on across its opening),
+    at least a wall segment's length long (``params.min_length``), with the next obstacle
+    across the front no farther than a wall line reaches across an opening
+    (``params.max_opening``), running back parallel to them, and part of the building's walls
+    (a piece of the obstacle larger than ``furniture_area``, not a freestanding rack or
+    pallet). A front is kept
+    where its tip
+    is one of a row of at least three whose tips find each other across their fronts: two
+    walls that end facing each other (a door's jambs) are no row. The row's outer fronts
+    reach its side walls.
+
+    Parameters
+    ----------
+    walls : ndarray of bool, shape (H, W)
+        The map's walls (obstacles without clutter).
+    distance : ndarray of float64, shape (H, W)
+        Distance of each cell to the nearest wall, cells.
+    saddle_cells : ndarray of int64
+        The borders' saddles (flat indices, -1 for none).
+    resolution : float
+    wall_end : float
+        Metres.
+    furniture_area : float
+        The largest freestanding piece of furniture, m^2 (``Params.furniture_max_area``).
+    params : WallParams, optional
+
+    Returns
+    -------
+    ndarray of float64, shape (m, 6)
+        Each front's two ends (row, col, row, col, in cells) and the partitions' direction out
+        of their tips (towards the space the bays open onto).
+    """
+    params = params or WallParams()
+    tips = partition_tips(np.ascontiguousarray(walls), distance,
+                          np.ascontiguousarray(saddle_cells, dtype=np.int64),
+                          params.min_length / resolution, wall_end / resolution,
+                          int(math.ceil(params.max_opening / resolution)))
+    if not len(tips):
+        return np.zeros((0, 6))
+    # The same tip is found from the saddles of several borders, and from several views of
+    # the wall's end: a tip within a wall's width of one already kept is that one.
+    near = 2 * wall_end / resolution + 2
+    min_cos = math.cos(math.radians(10))
+    tips = tips[nearby_groups(np.ascontiguousarray(tips[:, :2]),
+                              np.ascontiguousarray(tips[:, 2:4]), near, min_cos)[1]]
+    in_row = _in_rows(tips, near, min_cos)
+    if in_row.any():
+        # Partitions are the building's walls: a freestanding obstacle no larger than a piece
+        # of furniture (a rack, a pallet's outline, a desk) is none. Asked of the rows' tips
+        # only, and the rows then found again without the others.
+        tips = tips[in_row]
+        inside = np.clip(np.round(tips[:, :2] - 1.5 * tips[:, 2:4]).astype(np.int64), 0,
+                         np.array(walls.shape) - 1)
+        tips = tips[larger_pieces(np.ascontiguousarray(walls),
+                                  inside[:, 0] * walls.shape[1] + inside[:, 1],
+                                  int(furniture_area / resolution ** 2))]
+        in_row = _in_rows(tips, near, min_cos)
+    fronts = [np.column_stack([tips[in_row & (tips[:, kind] > 0)][:, :2],
+                               tips[in_row & (tips[:, kind] > 0)][:, kind + 1:kind + 3],
+                               tips[in_row & (tips[:, kind] > 0)][:, 2:4]])
+              for kind in (4, 7)]
+    return np.ascontiguousarray(np.concatenate(fronts))
+
+
+def _in_rows(tips, near, min_cos):
+    """Which of the partitions' tips (:func:`segmap.kernels.walls.partition_tips`' rows) stand in
+    a row of three or more that find each other across their fronts (within ``near`` cells,
+    facing the same way). Two walls that end facing each other (a door's two jambs, seen across
+    the corridor's width) are no row, nor is a wall's end with whatever stands on either side
+    of it."""
+    n = len(tips)
+    parent = np.arange(n)
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for kind in (4, 7):
+        for i in np.flatnonzero(tips[:, kind] == 2):
+            gap = np.hypot(tips[:, 0] - tips[i, kind + 1], tips[:, 1] - tips[i, kind + 2])
+            parallel = tips[:, 2:4] @ tips[i, 2:4] >= min_cos
+            for j in np.flatnonzero((gap <= near) & parallel).tolist():
+                parent[root(j)] = root(i)
+    rows = np.array([root(i) for i in range(n)], dtype=np.int64)
+    return np.bincount(rows, minlength=n)[rows] >= 3 if n else np.zeros(0, dtype=bool)

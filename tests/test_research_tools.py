@@ -78,8 +78,27 @@ def test_bays_open_along_most_of_their_front_keep_apart_from_the_corridor(monkey
     regions, recall, precision = scenes.score(floor, PARAMS)
     assert regions == floor.n_rooms
     assert precision > 0.95
+    # The line through the partitions' tips keeps them apart too (segmap.fusion.BAY_FRONTS);
+    # without either rule they join the corridor.
     monkeypatch.setattr(fusion, "WALL_ENDS", False)
+    assert scenes.score(floor, PARAMS)[0] == floor.n_rooms
+    monkeypatch.setattr(fusion, "BAY_FRONTS", False)
     assert scenes.score(floor, PARAMS)[0] < floor.n_rooms
+
+
+@pytest.mark.parametrize("open_share", [0.9, 1.0])
+def test_bays_open_along_their_whole_front_end_at_the_line_of_their_partitions(monkeypatch,
+                                                                               open_share):
+    # Open along 90 % or all of their width the corridor has no clearance maximum of its own,
+    # and each bay's basin takes the stretch of corridor in front of it: the line through the
+    # partitions' tips is where the bays end (segmap.fusion.BAY_FRONTS), nine rooms as drawn.
+    floor = scenes.bays(open_share)
+    regions, recall, precision = scenes.score(floor, PARAMS)
+    assert regions == floor.n_rooms
+    assert recall > 0.99 and precision > 0.99
+    monkeypatch.setattr(fusion, "BAY_FRONTS", False)
+    regions, recall, precision = scenes.score(floor, PARAMS)
+    assert regions < floor.n_rooms and precision < 0.7
 
 
 @pytest.mark.parametrize("degrees", [7, 17])

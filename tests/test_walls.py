@@ -14,9 +14,11 @@ from segmap.errors import SegmapError
 from segmap.fusion import fuse_by_saddle
 from segmap.grid import FREE, OCCUPIED
 from segmap.kernels.labels import distance_to_false
-from segmap.kernels.walls import between_wall_ends, borders_onto_openings
+from segmap.kernels.walls import (across_fronts, between_wall_ends, borders_onto_openings,
+                                  cells_beyond_fronts)
 from segmap.regions import Partition
-from segmap.walls import (LineSides, WallLinesNear, WallParams, WallTest, border_wall_cells,
+from segmap.walls import (LineSides, WallLinesNear, WallParams, WallTest, bay_fronts,
+                          border_wall_cells,
                           near_openings, refine_direction, side_counts, snap_borders, wall_lines)
 
 RES = 0.05
@@ -491,3 +493,110 @@ def test_no_wall_ends_where_the_distance_knows_no_obstacle():
     between, openings = between_wall_ends(obstacle, distance, labels, np.array([[0, 1], [0, 1]]),
                                           np.array([465, -1]), 4.0, 4.0)
     assert not between.any() and np.isnan(openings).all()
+
+
+def _row_of_bays(open_share=1.0, bays=5):
+    # A row of 3 m x 4 m bays above a 2 m corridor, as _bays_and_corridor draws three.
+    width = 60 * bays + 4
+    cells = np.full((124, width), OCCUPIED, dtype=np.uint8)
+    cells[2:122, 2:width - 2] = FREE
+    for k in range(1, bays):
+        cells[2:82, 60 * k:60 * k + 2] = OCCUPIED
+    cells[81:83, 2:width - 2] = OCCUPIED
+    stub = round(60 * (1 - open_share) / 2)
+    for k in range(bays):
+        cells[81:83, 60 * k + stub + 2:60 * (k + 1) - stub] = FREE
+    return cells
+
+
+def _fronts_of(cells, seeds):
+    # bay_fronts of a drawn plan (0.05 m cells), from saddles at the (row, col) ``seeds``.
+    obstacle = cells == OCCUPIED
+    distance = distance_to_false(~obstacle)
+    saddles = np.array([r * cells.shape[1] + c for r, c in seeds], dtype=np.int64)
+    return bay_fronts(obstacle, distance, saddles, RES, 0.2, 20.0)
+
+
+def _corridor_seeds(cells):
+    # A seed every metre along the corridor below the bays, as the borders across it give.
+    return [(102, c) for c in range(10, cells.shape[1] - 10, 20)]
+
+
+def test_the_fronts_of_a_row_of_open_bays_run_from_tip_to_tip():
+    cells = _row_of_bays(1.0)
+    fronts = _fronts_of(cells, _corridor_seeds(cells))
+    assert len(fronts)
+    # On the line of the partitions' tips (their last row is 82), across the bays' width,
+    # pointing from the bays to the corridor (down, +row), one from each tip to either side.
+    assert len(fronts) == 8
+    assert np.all(np.abs(fronts[:, [0, 2]] - 82) <= 1.0)
+    assert np.all(fronts[:, 4] > 0.99)
+    spans = np.abs(fronts[:, 3] - fronts[:, 1])
+    assert np.all((spans > 50) & (spans < 62))
+
+
+def test_no_fronts_without_a_row_of_partitions():
+    # Two partitions are no row: a bay of its own (or a door's jambs) is left to the fusion.
+    cells = _row_of_bays(1.0, bays=3)
+    assert len(_fronts_of(cells, _corridor_seeds(cells))) == 0
+    # Partitions that stand free of the building's walls (racks, a pallet's outline) are none.
+    racks = _row_of_bays(1.0)
+    racks[2:20, 2:-2] = FREE
+    assert len(_fronts_of(racks, _corridor_seeds(racks))) == 0
+    # Doors facing each other across a corridor: each jamb has the wall going on across its
+    # door ahead of it, so no jamb is a partition's tip.
+    doors = np.full((104, 204), OCCUPIED, dtype=np.uint8)
+    doors[42:62, 2:202] = FREE                     # a 1 m corridor
+    doors[2:40, 2:202] = FREE                      # rooms above it
+    doors[64:102, 2:202] = FREE                    # and below it
+    for c in (40, 100, 160):
+        doors[2:40, c:c + 2] = OCCUPIED            # walls between the rooms
+        doors[64:102, c:c + 2] = OCCUPIED
+    for c in (20, 70, 130, 180):
+        doors[40:42, c - 9:c + 9] = FREE           # 0.9 m doors, facing each other
+        doors[62:64, c - 9:c + 9] = FREE
+    assert len(_fronts_of(doors, [(52, c) for c in range(10, 200, 10)])) == 0
+
+
+def test_a_border_across_a_front_is_one_between_a_bay_and_the_corridor():
+    cells = _row_of_bays(1.0, bays=3)
+    obstacle = cells == OCCUPIED
+    distance = distance_to_false(~obstacle)
+    fronts = np.array([[81.0, 62.0, 81.0, 120.0, 1.0, 0.0]])
+    labels = np.where(obstacle, -1, 0).astype(np.int32)
+    labels[82:] = 1                                 # the corridor below the middle bay's front
+    labels[:, :60] = np.where(obstacle[:, :60], -1, 2)
+    pairs = np.array([[0, 1], [1, 2]])
+    saddles = np.array([82 * 184 + 91, 102 * 184 + 61])
+    across, openings = across_fronts(labels, distance, pairs, saddles, fronts, 10)
+    assert across.tolist() == [True, False]     # the bay's front; a cut under a partition
+    assert np.allclose(openings[0], fronts[0, :4]) and np.isnan(openings[1]).all()
+
+
+def test_the_corridor_a_bay_took_beyond_its_front_is_cut_off():
+    cells = _row_of_bays(1.0, bays=3)
+    obstacle = cells == OCCUPIED
+    region = np.where(obstacle, -1, 0).astype(np.int32)
+    region[:, 61:] = np.where(obstacle[:, 61:], -1, 1)   # the middle bay and the corridor below it
+    region[:, 121:] = np.where(obstacle[:, 121:], -1, 2)
+    beyond = cells_beyond_fronts(region, np.array([[81.0, 62.0, 81.0, 120.0, 1.0, 0.0]]), 2.0)
+    assert beyond.any()
+    assert not beyond[:82].any()                         # nothing behind the front
+    assert (region[beyond] == 1).all()                   # only the middle bay's region
+    assert beyond[82:122, 62:120][~obstacle[82:122, 62:120]].all()
+
+
+def test_the_fronts_are_the_same_on_one_and_two_threads():
+    import numba
+
+    cells = _row_of_bays(1.0)
+    threads = numba.get_num_threads()
+    try:
+        found = []
+        for n in sorted({1, threads}):
+            numba.set_num_threads(n)
+            found.append(_fronts_of(cells, _corridor_seeds(cells)))
+    finally:
+        numba.set_num_threads(threads)
+    assert len(found[0]) == 8
+    assert all(np.array_equal(found[0], other) for other in found)

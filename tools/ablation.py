@@ -42,6 +42,9 @@ VARIANTS = [
      "basins meet (no wall-ends rule; changes the drawn floors of `make scenes`, and at most "
      "0.08 % of a benchmark map's labels)",
      {"fusion.WALL_ENDS": False}),
+    ("rows of bays open along their whole front judged without the line of their partitions' "
+     "tips (no bay-fronts rule; changes the drawn floors of `make scenes`, not the benchmark)",
+     {"fusion.BAY_FRONTS": False}),
     ("corridors opening onto a hall not split off (no stems)", {"stem_ratio": None}),
     ("slivers labelled (regions reach through gaps in walls)", {"sliver_width": None}),
     ("fans of scan rays kept as regions (no scan-leak rule; the benchmark has no unknown cells)",

@@ -442,16 +442,19 @@ def _on_wall(obstacle, q_r, q_c, n_r, n_c):
 
 
 @njit(cache=True, nogil=True)
-def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
+def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side, start=0):
     # Whether the obstacle at (p_r, p_c) is the end of a thin wall that runs on away from the
     # opening along (u_r, u_c): an obstacle at every step up to ``length`` (or a cell beside
-    # it), with free cells ``side`` to either side of it (a wall's face running across the line
-    # has none).
+    # it), with free cells ``side`` to either side of it from step ``start`` on (a wall's face
+    # running across the line has none; a partition's T has its stubs first; a start beyond
+    # ``length`` asks only that the wall runs on).
     n_r, n_c = -u_c, u_r
     for t in range(int(np.ceil(length)) + 1):
         q_r, q_c = p_r + t * u_r, p_c + t * u_c
         if not _on_wall(obstacle, q_r, q_c, n_r, n_c):
             return False
+        if t < start:
+            continue
         for sign in (-1.0, 1.0):
             if _obstacle_at(obstacle, int(np.floor(q_r + sign * side * n_r + 0.5)),
                             int(np.floor(q_c + sign * side * n_c + 0.5))):
@@ -460,9 +463,10 @@ def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side):
 
 
 @njit(cache=True, nogil=True)
-def _nearest_on_ring(obstacle, r, c, radius, samples):
+def _nearest_on_ring(obstacle, r, c, radius, samples, away_r=0.0, away_c=0.0):
     # The obstacle cell nearest to (r, c) among ``samples`` points of the ring of ``radius``
-    # around it, as an offset. Returns (found, d_r, d_c).
+    # around it, as an offset; with (away_r, away_c), only among the points on the side of
+    # the ring opposite that offset. Returns (found, d_r, d_c).
     best = 1e300
     b_r, b_c = 0.0, 0.0
     for i in range(samples):
@@ -471,7 +475,8 @@ def _nearest_on_ring(obstacle, r, c, radius, samples):
         i_c = int(np.floor(c + radius * np.cos(angle) + 0.5))
         d_r, d_c = float(i_r - r), float(i_c - c)
         gap = d_r * d_r + d_c * d_c
-        if gap == 0 or gap >= best or not _obstacle_at(obstacle, i_r, i_c):
+        if (gap == 0 or gap >= best or (away_r != 0.0 or away_c != 0.0)
+                and d_r * away_r + d_c * away_c >= 0 or not _obstacle_at(obstacle, i_r, i_c)):
             continue
         best, b_r, b_c = gap, d_r, d_c
     return best < 1e300, b_r, b_c
@@ -761,3 +766,395 @@ def borders_onto_openings(labels, region, pairs, openings):
                     labels[i, j] = own
                     moved += 1
     return moved
+
+
+@njit(cache=True, nogil=True)
+def _front_partner(obstacle, t_r, t_c, u_r, u_c, d_r, d_c, length, side, max_span):
+    # From the tip (t_r, t_c) of a partition (a thin wall that ends there, pointing out along
+    # (u_r, u_c)), across the free space along (d_r, d_c) to the next obstacle: whether that is a
+    # wall that runs back parallel to the partition for ``length`` (the next partition, or the
+    # row's side wall), and whether it ends near the line too (a partition's tip). Returns
+    # (kind, q_r, q_c): kind 0 for none, 1 for a side wall, 2 for a tip.
+    # Out of the partition's own width first, from a cell and a half behind its tip, where the
+    # partition surely is.
+    thick = int(np.ceil(2 * side))
+    b_r, b_c = t_r - 1.5 * u_r, t_c - 1.5 * u_c
+    s = 0
+    while s <= thick and _obstacle_at(obstacle, int(np.floor(b_r + s * d_r + 0.5)),
+                                      int(np.floor(b_c + s * d_c + 0.5))):
+        s += 1
+    if s == 0 or s > thick:
+        return 0, 0.0, 0.0
+    found, q_r, q_c = _across(obstacle, b_r + s * d_r, b_c + s * d_c, d_r, d_c, max_span)
+    if not found:
+        return 0, 0.0, 0.0
+    for o in range(thick + 1):
+        p_r, p_c = q_r + o * d_r, q_c + o * d_c
+        if not _obstacle_at(obstacle, int(np.floor(p_r + 0.5)), int(np.floor(p_c + 0.5))):
+            continue
+        if _wall_end(obstacle, p_r, p_c, -u_r, -u_c, length, side, int(np.ceil(length)) + 1):
+            # The front runs at right angles to the partitions, from the tip's line.
+            along = (q_r - t_r) * d_r + (q_c - t_c) * d_c
+            q_r, q_c = t_r + along * d_r, t_c + along * d_c
+            ends = _run(obstacle, p_r, p_c, u_r, u_c, int(np.ceil(side)) + 1) <= side
+            return (2 if ends else 1), q_r, q_c
+    return 0, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def _refined_axis(obstacle, t_r, t_c, u_r, u_c, length, reach):
+    # A partition's axis, fitted through the middles of its width from a few cells behind its
+    # tip to as far back as it runs (up to 2.5 ``length``), where it is thin (at most
+    # ``reach`` across: not its T's stubs): the axis found at the tip alone is known to the
+    # 2.8 degrees of _AXES, a tilt that a front several metres long shows. Returns the tip on
+    # the fitted axis and the axis (t_r, t_c, u_r, u_c).
+    n_r, n_c = -u_c, u_r
+    count = 0
+    s_a, s_b, s_aa, s_ab = 0.0, 0.0, 0.0, 0.0
+    for back in range(3, int(np.ceil(2.5 * length)) + 1):
+        p_r, p_c = t_r - back * u_r, t_c - back * u_c
+        if not _obstacle_at(obstacle, int(np.floor(p_r + 0.5)), int(np.floor(p_c + 0.5))):
+            break
+        ahead = _run(obstacle, p_r, p_c, n_r, n_c, reach)
+        behind = _run(obstacle, p_r, p_c, -n_r, -n_c, reach)
+        if ahead + behind + 1 > reach:
+            continue
+        # along the first axis (a) and across it (b), from the tip
+        s_a -= back
+        offset = 0.5 * (ahead - behind)
+        s_b += offset
+        s_aa += back * back
+        s_ab -= back * offset
+        count += 1
+    if count < 3:
+        return t_r, t_c, u_r, u_c
+    mean_a, mean_b = s_a / count, s_b / count
+    spread = s_aa / count - mean_a * mean_a
+    if spread <= 0:
+        return t_r, t_c, u_r, u_c
+    slope = (s_ab / count - mean_a * mean_b) / spread
+    at_tip = mean_b - slope * mean_a  # the fitted middle's offset across at the tip
+    size = np.hypot(1.0, slope)
+    v_r, v_c = (u_r + slope * n_r) / size, (u_c + slope * n_c) / size
+    return t_r + at_tip * n_r, t_c + at_tip * n_c, v_r, v_c
+
+
+@njit(cache=True, nogil=True)
+def _faces_an_end(obstacle, t_r, t_c, u_r, u_c, side, max_span):
+    # Whether the first obstacle ahead of a wall's tip (along its axis, within max_span) is the
+    # end of a wall no wider across the axis than a thin wall (2 ``side``): the other jamb of
+    # an opening in the same wall.
+    ahead, h_r, h_c = _across(obstacle, t_r, t_c, u_r, u_c, max_span)
+    if not ahead:
+        return False
+    n_r, n_c = -u_c, u_r
+    thick = int(np.ceil(2 * side))
+    p_r, p_c = h_r + u_r, h_c + u_c
+    if not _obstacle_at(obstacle, int(np.floor(p_r + 0.5)), int(np.floor(p_c + 0.5))):
+        p_r, p_c = h_r, h_c
+    across = (_run(obstacle, p_r, p_c, n_r, n_c, thick + 1)
+              + _run(obstacle, p_r, p_c, -n_r, -n_c, thick + 1) + 1)
+    return across <= thick
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def partition_tips(obstacle, distance, cells, length, side, max_span):
+    """The tips of partitions near the borders' saddles, and what lies across the front from each.
+
+    A row of bays (cubicles, booths, offices without a front wall) open onto a corridor is
+    walled off from each other by partitions: thin walls whose ends stand in a line, the row's
+    front. For each border (its saddle's flat index in ``cells``, -1 for none) the obstacles
+    nearest to the saddle on the ring just beyond its clearance, on either side, are followed
+    to the end of the wall they belong to (:func:`_wall_tips`, every view; the axis then fitted
+    along the wall, :func:`_refined_axis`); a *partition tip* is such an end of a thin wall
+    (free cells ``side`` to either side of it, past a T's stubs) that runs back from it for
+    ``length`` (cells), and that does not face the end of a thin wall in line ahead of it
+    within ``max_span`` (a door's jamb faces the other jamb: :func:`_faces_an_end`). From the
+    tip, the front is crossed to either side, at right angles to the partition, to the next
+    obstacle within ``max_span`` (:func:`_front_partner`): a wall that runs back parallel to
+    it, either another partition's tip (it ends near the line) or the row's side wall (it
+    runs on).
+
+    Returns
+    -------
+    ndarray of float64, shape (m, 10)
+        One row per tip found (repeats included): tip row and column, the partition's
+        direction out of its tip (u_r, u_c), then for each side (-n, then +n, with
+        n = (-u_c, u_r)) what lies across (0 none, 1 a side wall, 2 a tip) and where (row,
+        column).
+    """
+    width = obstacle.shape[1]
+    found_tips = np.full((cells.shape[0], 4, 10), np.nan)
+    skip = int(np.ceil(side)) + 1
+    for k in prange(cells.shape[0]):
+        cell = cells[k]
+        if cell < 0:
+            continue
+        r, c = cell // width, cell % width
+        clearance = distance[r, c]
+        if not np.isfinite(clearance):
+            continue
+        radius = clearance + 1.5
+        samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
+        found, a_r, a_c = _nearest_on_ring(obstacle, r, c, radius, samples)
+        if not found:
+            continue
+        # The opposite side of the saddle too: across a corridor, the nearest obstacle may be
+        # its far wall rather than the partition's tip.
+        opposite, b_r, b_c = _nearest_on_ring(obstacle, r, c, radius, samples, a_r, a_c)
+        n_found = 0
+        for o_r, o_c, valid in ((a_r, a_c, True), (b_r, b_c, opposite)):
+            if not valid:
+                continue
+            for beside in (False, True):
+                ok, first, again, second = _wall_tips(obstacle, r + o_r, c + o_c,
+                                                      int(np.ceil(2.5 * side)), beside)
+                for view, tip in ((ok, first), (ok and again, second)):
+                    if not view or n_found >= 4:
+                        continue
+                    t_r, t_c, u_r, u_c = _refined_axis(obstacle, tip[0], tip[1], tip[2],
+                                                       tip[3], length, int(np.ceil(2 * side)))
+                    if not _wall_end(obstacle, t_r, t_c, -u_r, -u_c, length, side, skip):
+                        continue
+                    # A door's jamb: the wall goes on across the opening ahead of it, as thin
+                    # as it is here. A partition faces the space its bay opens onto, and
+                    # across it a wall that runs across its line.
+                    if _faces_an_end(obstacle, t_r, t_c, u_r, u_c, side, max_span):
+                        continue
+                    row = found_tips[k, n_found]
+                    row[0], row[1], row[2], row[3] = t_r, t_c, u_r, u_c
+                    n_r, n_c = -u_c, u_r
+                    for j, sign in ((0, -1.0), (1, 1.0)):
+                        kind, q_r, q_c = _front_partner(obstacle, t_r, t_c, u_r, u_c,
+                                                        sign * n_r, sign * n_c, length, side,
+                                                        max_span)
+                        row[4 + 3 * j], row[5 + 3 * j], row[6 + 3 * j] = kind, q_r, q_c
+                    n_found += 1
+    flat = found_tips.reshape(-1, 10)
+    keep = ~np.isnan(flat[:, 0])
+    return flat[keep]
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def across_fronts(labels, distance, pairs, cells, fronts, near):
+    """Which borders lie across a row's front: between a bay and the space it opens onto.
+
+    ``fronts`` (m, 6): each front's two ends (row, col, row, col) and the partitions'
+    direction out of their tips (u_r, u_c), towards the space the bays open onto. A border
+    (its saddle's flat index in ``cells``, its basins in ``pairs``) lies across a front when
+    its saddle is within its clearance of the front, its foot on the front lies in the front's
+    middle half, and there, along the partitions' direction, the nearest basin behind the
+    front (within ``near`` cells) is one of the two and the nearest beyond it the other.
+
+    Returns
+    -------
+    across : ndarray of bool, shape (len(cells),)
+    openings : ndarray of float64, shape (len(cells), 4)
+        The front's two ends where a border lies across one; NaN elsewhere.
+    """
+    width = labels.shape[1]
+    out = np.zeros(cells.shape[0], dtype=np.bool_)
+    openings = np.full((cells.shape[0], 4), np.nan)
+    for k in prange(cells.shape[0]):
+        cell = cells[k]
+        if cell < 0:
+            continue
+        r, c = cell // width, cell % width
+        clearance = distance[r, c]
+        if not np.isfinite(clearance):
+            continue
+        for j in range(fronts.shape[0]):
+            t_r, t_c, q_r, q_c, u_r, u_c = fronts[j]
+            if _segment_gap(r, c, t_r, t_c, q_r, q_c) > clearance:
+                continue
+            d_r, d_c = q_r - t_r, q_c - t_c
+            span = np.hypot(d_r, d_c)
+            if span <= 0:
+                continue
+            # The saddle of a bay's border on its front lies well inside the front; one near a
+            # tip is that of a border across the corridor, under a partition.
+            along = ((r - t_r) * d_r + (c - t_c) * d_c) / span
+            if along < span / 4 or along > 3 * span / 4:
+                continue
+            f_r, f_c = t_r + along * d_r / span, t_c + along * d_c / span
+            # The basins nearest to the front on either side, at the saddle's foot on it.
+            back, ahead = -1, -1
+            for step in range(1, near + 1):
+                if back < 0:
+                    back = _label_at(labels, f_r - step * u_r, f_c - step * u_c)
+                if ahead < 0:
+                    ahead = _label_at(labels, f_r + step * u_r, f_c + step * u_c)
+            a, b = pairs[k, 0], pairs[k, 1]
+            if (back == a and ahead == b) or (back == b and ahead == a):
+                out[k] = True
+                openings[k, 0], openings[k, 1] = t_r, t_c
+                openings[k, 2], openings[k, 3] = q_r, q_c
+                break
+    return out, openings
+
+
+@njit(cache=True, nogil=True)
+def cells_beyond_fronts(region, fronts, margin):
+    """The cells that a bay's region holds beyond its front: the space the bay opens onto.
+
+    Where a row of bays opens onto a corridor along their whole width, the corridor has no
+    clearance maximum of its own and each bay's basin takes the stretch of corridor in front
+    of it. For each front (``fronts`` as :func:`across_fronts` takes them, in the grid of
+    ``region``), the bay's region is the one found deepest behind the front's middle (up to
+    half its width back); its cells beyond the front line, between the lines through the
+    front's ends along the partitions (``margin`` cells wider on either side, for the
+    partitions' thickness) and no farther from it than its width, are returned.
+
+    Returns
+    -------
+    ndarray of bool, shape region.shape
+    """
+    height, width = region.shape
+    out = np.zeros((height, width), dtype=np.bool_)
+    for j in range(fronts.shape[0]):
+        t_r, t_c, q_r, q_c, u_r, u_c = fronts[j]
+        d_r, d_c = q_r - t_r, q_c - t_c
+        span = np.hypot(d_r, d_c)
+        if span <= 0:
+            continue
+        d_r, d_c = d_r / span, d_c / span
+        # The regions that reach deep into the bay (a quarter to half the front's width
+        # behind it, at a quarter, half and three quarters along it): a region that only
+        # reaches a little way in (the corridor's basin, half a metre into each bay of a row
+        # open along 80 % of its front) is the corridor, and keeps its cells.
+        bays = np.full(3 * (int(np.ceil(span / 4)) + 2), -1, dtype=np.int64)
+        n_bays = 0
+        for share in (0.25, 0.5, 0.75):
+            m_r, m_c = t_r + share * span * d_r, t_c + share * span * d_c
+            for step in range(int(np.ceil(span / 4)), int(np.ceil(span / 2)) + 1):
+                label = _label_at(region, m_r - step * u_r, m_c - step * u_c)
+                if label >= 0 and n_bays < bays.shape[0]:
+                    known = False
+                    for i in range(n_bays):
+                        known = known or bays[i] == label
+                    if not known:
+                        bays[n_bays] = label
+                        n_bays += 1
+        if n_bays == 0:
+            continue
+        reach = int(np.ceil(span + margin)) + 1
+        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
+        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
+        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
+        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        for i in range(low_r, high_r + 1):
+            for jj in range(low_c, high_c + 1):
+                label = region[i, jj]
+                if label < 0:
+                    continue
+                inside = False
+                for b in range(n_bays):
+                    inside = inside or bays[b] == label
+                if not inside:
+                    continue
+                along = (i - t_r) * d_r + (jj - t_c) * d_c
+                ahead = (i - t_r) * u_r + (jj - t_c) * u_c
+                if ahead > 0.5 and ahead <= span and -margin <= along <= span + margin:
+                    out[i, jj] = True
+    return out
+
+
+@njit(cache=True, nogil=True)
+def front_lines(shape, fronts, half_width):
+    """The cells within ``half_width`` of a front (``fronts`` as :func:`across_fronts` takes
+    them): a line no straight segment between the cells on its two sides passes.
+
+    Returns
+    -------
+    ndarray of bool, shape ``shape``
+    """
+    height, width = shape
+    out = np.zeros((height, width), dtype=np.bool_)
+    reach = int(np.ceil(half_width)) + 1
+    for j in range(fronts.shape[0]):
+        t_r, t_c, q_r, q_c = fronts[j, 0], fronts[j, 1], fronts[j, 2], fronts[j, 3]
+        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
+        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
+        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
+        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        for i in range(low_r, high_r + 1):
+            for k in range(low_c, high_c + 1):
+                if _segment_gap(i, k, t_r, t_c, q_r, q_c) <= half_width:
+                    out[i, k] = True
+    return out
+
+
+@njit(cache=True, nogil=True)
+def nearby_groups(points, directions, near, min_cos):
+    """Points grouped greedily, in their order: each joins the first group whose first point
+    lies within ``near`` of it with a direction within the angle of ``min_cos`` of its own
+    (unit vectors; a ``min_cos`` below -1 ignores them), or starts one.
+
+    Returns
+    -------
+    group : ndarray of int64, shape (len(points),)
+    firsts : ndarray of int64
+        The first point of each group.
+    """
+    n = points.shape[0]
+    group = np.empty(n, dtype=np.int64)
+    firsts = np.empty(n, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        group[i] = -1
+        for g in range(count):
+            j = firsts[g]
+            if (np.hypot(points[i, 0] - points[j, 0], points[i, 1] - points[j, 1]) <= near
+                    and directions[i, 0] * directions[j, 0]
+                    + directions[i, 1] * directions[j, 1] >= min_cos):
+                group[i] = g
+                break
+        if group[i] < 0:
+            firsts[count] = i
+            group[i] = count
+            count += 1
+    return group, firsts[:count]
+
+
+@njit(cache=True, nogil=True)
+def larger_pieces(obstacle, starts, max_cells):
+    """Whether the 8-connected piece of obstacle at each start cell (flat indices) has more than
+    ``max_cells`` cells or reaches the grid's edge: whether it is the building's, as
+    :func:`segmap.fusion.freestanding_furniture` tells a wall from a freestanding piece. Each
+    piece is walked only until it has: this looks at no more than ``max_cells`` + 1 of its
+    cells.
+
+    Returns
+    -------
+    ndarray of bool, shape (len(starts),)
+    """
+    height, width = obstacle.shape
+    out = np.zeros(starts.shape[0], dtype=np.bool_)
+    seen = np.zeros(height * width, dtype=np.bool_)
+    queue = np.empty(max_cells + 9, dtype=np.int64)
+    for k in range(starts.shape[0]):
+        start = starts[k]
+        if not obstacle.flat[start]:
+            continue
+        seen[start] = True
+        queue[0] = start
+        head, tail = 0, 1
+        edge = False
+        while head < tail and tail <= max_cells and not edge:
+            i = queue[head]
+            head += 1
+            r, c = i // width, i % width
+            edge = r == 0 or c == 0 or r == height - 1 or c == width - 1
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    rr, cc = r + dr, c + dc
+                    if 0 <= rr < height and 0 <= cc < width:
+                        j = rr * width + cc
+                        if obstacle[rr, cc] and not seen[j]:
+                            seen[j] = True
+                            queue[tail] = j
+                            tail += 1
+        out[k] = edge or tail > max_cells
+        for q in range(tail):
+            seen[queue[q]] = False
+    return out
