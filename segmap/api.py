@@ -149,7 +149,7 @@ def stem_basin_labels(working, mean_shift, sources, covered, labelled, distance,
 
 
 def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=None, walls=None,
-                 fronts=None):
+                 fronts=None, walled=None, beyond=None):
     """The basins grouped into regions: fusion by saddle, then small regions merged.
 
     ``furniture``: the map's freestanding furniture
@@ -163,7 +163,10 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
 
     ``fronts``: the fronts of rows of bays (:func:`segmap.walls.bay_fronts`), found from these
     basins' borders when not given (with ``walls``); a border across one is kept like one
-    between wall ends (:data:`segmap.fusion.BAY_FRONTS`).
+    between wall ends (:data:`segmap.fusion.BAY_FRONTS`). ``walled``: the distance with the
+    fronts as walls, and ``beyond``: the basins (bool, one per basin) of the space the bays open
+    onto; a border of one of those is judged by ``walled``: by how wide that space is, not the
+    bays behind it.
 
     Returns
     -------
@@ -189,6 +192,13 @@ def group_basins(grid, params, mean_shift, basin_labels, distance, furniture=Non
     if fusing:
         widths = near_border_widths(basin_labels, distance, pairs,
                                     params.fusion_reach / grid.resolution)
+        if walled is not None and len(pairs):
+            # Beyond a front, the fronts are walls: a stretch of the corridor is as wide as the
+            # corridor, not as the bay behind it, and its border with the bay is closed.
+            past = beyond[pairs[:, 0]] | beyond[pairs[:, 1]]
+            saddles = np.where(past, label_adjacency(basin_labels, walled)[2], saddles)
+            widths = np.where(past[:, None], near_border_widths(
+                basin_labels, walled, pairs, params.fusion_reach / grid.resolution), widths)
         convexity = None
         if params.convex_fusion_below is not None:
             convexity = ConvexityTest(basin_labels, distance, n_basins,
@@ -344,7 +354,7 @@ def segment(grid, params=None):
             stems = narrow_stems(coarse_regions, working_distance, ratio=params.stem_ratio,
                                  min_cells=params.min_region_area / working.resolution ** 2)
             del working_distance
-        barrier = None
+        barrier = strips = None
         if len(fronts):
             # The stretch of corridor in front of a bay that took it gets basins of its own, as
             # a stem does, and the bay keeps its own: no shift crosses the front.
@@ -354,7 +364,6 @@ def segment(grid, params=None):
             if strips.any():
                 stems |= strips
                 barrier = front_lines(working.shape, working_fronts, 0.75)
-            del strips
         del coarse_regions
         if stems.any():
             covered = mean_shift.basin_of_cell >= 0
@@ -365,9 +374,17 @@ def segment(grid, params=None):
                                              distance, params.fill)
             del covered
             lap("fill")
+            # The stretches of corridor in front of the bays are judged as pieces of one
+            # corridor, the fronts as its wall.
+            walled = beyond = None
+            if barrier is not None:
+                walled = distance_to_false(np.ascontiguousarray(
+                    open_space & ~front_lines(grid.shape, fronts, 0.75)))
+                beyond = strips.ravel()[mean_shift.basin_mode]
             partition, openings, _ = group_basins(grid, params, mean_shift, basin_labels,
                                                   distance, furniture, working.map_obstacle,
-                                                  fronts)
+                                                  fronts, walled, beyond)
+            del walled, beyond, strips
             lap("merge")
         else:
             basin_labels = basin_labels_of(mean_shift, sources)

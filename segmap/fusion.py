@@ -93,10 +93,11 @@ tips of the partitions, which stand side by side, thin, parallel and ending
 in line (:func:`segmap.walls.bay_fronts`: three or more in a row, part of the
 building's walls, none a door's jamb). The stretch a bay's region holds
 beyond its front is given basins of its own, with no shift across the front
-(as a stem is), and a border across a front is never fused (:data:`BAY_FRONTS`).
-On the shared benchmark half no front is found, plain, furnished or turned
-off the grid; on the drawn floors of ``make scenes`` bays open along 90 % and
-100 % of their width come out as drawn.
+(as a stem is), judged with the fronts as its walls (as wide as the corridor,
+not the bays behind it), and a border across a front is never fused
+(:data:`BAY_FRONTS`). On the shared benchmark half no front is found, plain,
+furnished or turned off the grid; on the drawn floors of ``make scenes`` bays
+open along 90 % and 100 % of their width come out as drawn.
 """
 
 import functools

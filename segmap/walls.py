@@ -73,7 +73,8 @@ from .errors import SegmapError
 from .kernels.labels import (border_cells, distance_to_false, gaussian_smooth_nearest,
                              sobel_nearest)
 from .kernels.walls import (face_runs, larger_pieces, line_openings, nearby_groups, paint_pieces,
-                            partition_tips, piece_sides, snap_to_pieces, strongest_runs)
+                            partition_tips, partition_tips_at, piece_sides, snap_to_pieces,
+                            strongest_runs)
 
 
 @dataclass(frozen=True)
@@ -808,11 +809,29 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
     if not len(tips):
         return np.zeros((0, 6))
     # The same tip is found from the saddles of several borders, and from several views of
-    # the wall's end: a tip within a wall's width of one already kept is that one.
+    # the wall's end.
     near = 2 * wall_end / resolution + 2
     min_cos = math.cos(math.radians(10))
-    tips = tips[nearby_groups(np.ascontiguousarray(tips[:, :2]),
-                              np.ascontiguousarray(tips[:, 2:4]), near, min_cos)[1]]
+    tips = _distinct_tips(tips, near, min_cos)
+    # A tip that no saddle led to (the partitions of a row off the grid are staircases, and few
+    # saddles lead to their ends) is found from its neighbour across the front, and so on
+    # along the row: each round adds tips or ends.
+    for _ in range(len(tips) + 16):
+        across = np.concatenate([tips[tips[:, kind] == 2][:, [kind + 1, kind + 2, 2, 3]]
+                                 for kind in (4, 7)])
+        gaps = np.hypot(across[:, None, 0] - tips[None, :, 0], across[:, None, 1] - tips[None, :, 1])
+        across = across[(gaps > near).all(axis=1)]
+        if not len(across):
+            break
+        # into the wall across, which runs back from the front
+        points = np.ascontiguousarray(across[:, :2] - 1.5 * across[:, 2:4])
+        more = partition_tips_at(walls, points, params.min_length / resolution,
+                                 wall_end / resolution,
+                                 int(math.ceil(params.max_opening / resolution)))
+        grown = _distinct_tips(np.concatenate([tips, more]), near, min_cos)
+        if len(grown) == len(tips):
+            break
+        tips = grown
     in_row = _in_rows(tips, near, min_cos)
     if in_row.any():
         # Partitions are the building's walls: a freestanding obstacle no larger than a piece
@@ -830,6 +849,13 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
                                tips[in_row & (tips[:, kind] > 0)][:, 2:4]])
               for kind in (4, 7)]
     return np.ascontiguousarray(np.concatenate(fronts))
+
+
+def _distinct_tips(tips, near, min_cos):
+    """The partitions' tips without repeats: a tip within ``near`` cells of one before it, facing
+    the same way, is that one (found from another saddle or another view of the wall's end)."""
+    return tips[nearby_groups(np.ascontiguousarray(tips[:, :2]),
+                              np.ascontiguousarray(tips[:, 2:4]), near, min_cos)[1]]
 
 
 def _in_rows(tips, near, min_cos):

@@ -101,6 +101,17 @@ def test_bays_open_along_their_whole_front_end_at_the_line_of_their_partitions(m
     assert regions < floor.n_rooms and precision < 0.7
 
 
+@pytest.mark.parametrize("degrees", [7, 17, 30])
+def test_bays_open_along_their_whole_front_end_at_their_partitions_off_the_grid(degrees):
+    # Turned, the partitions' ends are staircases that few saddles lead to: each tip is found
+    # from its neighbour across the front too, and beyond the fronts the fronts are walls for
+    # the fusion, so the stretches of corridor join as one corridor, not with the bays.
+    floor = scenes.turned(scenes.bays(1.0), degrees)
+    regions, recall, precision = scenes.score(floor, PARAMS)
+    assert abs(regions - floor.n_rooms) <= 1
+    assert precision > 0.98 and recall > 0.9
+
+
 @pytest.mark.parametrize("degrees", [7, 17])
 def test_wall_ends_keep_rooms_apart_on_a_floor_turned_off_the_grid(degrees):
     # A map's walls seldom run along its rows: the 4 m gap in a 5 m wall and the bays open along

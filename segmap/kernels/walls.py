@@ -844,17 +844,66 @@ def _faces_an_end(obstacle, t_r, t_c, u_r, u_c, side, max_span):
     # Whether the first obstacle ahead of a wall's tip (along its axis, within max_span) is the
     # end of a wall no wider across the axis than a thin wall (2 ``side``): the other jamb of
     # an opening in the same wall.
-    ahead, h_r, h_c = _across(obstacle, t_r, t_c, u_r, u_c, max_span)
+    # Past the last cells of its own end first (the tip fitted on a staircase's axis may lie a
+    # cell or two short of them).
+    thick = int(np.ceil(2 * side))
+    s = 0
+    while s <= thick and _obstacle_at(obstacle, int(np.floor(t_r + s * u_r + 0.5)),
+                                      int(np.floor(t_c + s * u_c + 0.5))):
+        s += 1
+    ahead, h_r, h_c = _across(obstacle, t_r + s * u_r, t_c + s * u_c, u_r, u_c, max_span)
     if not ahead:
         return False
     n_r, n_c = -u_c, u_r
-    thick = int(np.ceil(2 * side))
     p_r, p_c = h_r + u_r, h_c + u_c
     if not _obstacle_at(obstacle, int(np.floor(p_r + 0.5)), int(np.floor(p_c + 0.5))):
         p_r, p_c = h_r, h_c
     across = (_run(obstacle, p_r, p_c, n_r, n_c, thick + 1)
               + _run(obstacle, p_r, p_c, -n_r, -n_c, thick + 1) + 1)
     return across <= thick
+
+
+@njit(cache=True, nogil=True)
+def _tips_at(obstacle, o_r, o_c, length, side, max_span, rows, n_found):
+    # The partition tips of the wall through the obstacle point (o_r, o_c), from every view of
+    # its end (:func:`_wall_tips`), into ``rows`` (:func:`partition_tips`' rows) from
+    # ``n_found`` on while there is room; returns the new count.
+    skip = int(np.ceil(side)) + 1
+    for beside in (False, True):
+        ok, first, again, second = _wall_tips(obstacle, o_r, o_c, int(np.ceil(2.5 * side)),
+                                              beside)
+        for view, tip in ((ok, first), (ok and again, second)):
+            if not view or n_found >= rows.shape[0]:
+                continue
+            t_r, t_c, u_r, u_c = _refined_axis(obstacle, tip[0], tip[1], tip[2], tip[3],
+                                               length, int(np.ceil(2 * side)))
+            if not _wall_end(obstacle, t_r, t_c, -u_r, -u_c, length, side, skip):
+                continue
+            # A door's jamb: the wall goes on across the opening ahead of it, as thin as it is
+            # here. A partition faces the space its bay opens onto, and across it a wall that
+            # runs across its line.
+            if _faces_an_end(obstacle, t_r, t_c, u_r, u_c, side, max_span):
+                continue
+            row = rows[n_found]
+            row[0], row[1], row[2], row[3] = t_r, t_c, u_r, u_c
+            n_r, n_c = -u_c, u_r
+            for j, sign in ((0, -1.0), (1, 1.0)):
+                kind, q_r, q_c = _front_partner(obstacle, t_r, t_c, u_r, u_c, sign * n_r,
+                                                sign * n_c, length, side, max_span)
+                row[4 + 3 * j], row[5 + 3 * j], row[6 + 3 * j] = kind, q_r, q_c
+            n_found += 1
+    return n_found
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def partition_tips_at(obstacle, points, length, side, max_span):
+    """:func:`partition_tips` from obstacle points (m, 2: row, column) rather than saddles: the
+    partitions' tips that a row's fronts reach across to, followed to their own fronts."""
+    found_tips = np.full((points.shape[0], 4, 10), np.nan)
+    for k in prange(points.shape[0]):
+        _tips_at(obstacle, points[k, 0], points[k, 1], length, side, max_span, found_tips[k], 0)
+    flat = found_tips.reshape(-1, 10)
+    return flat[~np.isnan(flat[:, 0])]
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -885,7 +934,6 @@ def partition_tips(obstacle, distance, cells, length, side, max_span):
     """
     width = obstacle.shape[1]
     found_tips = np.full((cells.shape[0], 4, 10), np.nan)
-    skip = int(np.ceil(side)) + 1
     for k in prange(cells.shape[0]):
         cell = cells[k]
         if cell < 0:
@@ -904,32 +952,9 @@ def partition_tips(obstacle, distance, cells, length, side, max_span):
         opposite, b_r, b_c = _nearest_on_ring(obstacle, r, c, radius, samples, a_r, a_c)
         n_found = 0
         for o_r, o_c, valid in ((a_r, a_c, True), (b_r, b_c, opposite)):
-            if not valid:
-                continue
-            for beside in (False, True):
-                ok, first, again, second = _wall_tips(obstacle, r + o_r, c + o_c,
-                                                      int(np.ceil(2.5 * side)), beside)
-                for view, tip in ((ok, first), (ok and again, second)):
-                    if not view or n_found >= 4:
-                        continue
-                    t_r, t_c, u_r, u_c = _refined_axis(obstacle, tip[0], tip[1], tip[2],
-                                                       tip[3], length, int(np.ceil(2 * side)))
-                    if not _wall_end(obstacle, t_r, t_c, -u_r, -u_c, length, side, skip):
-                        continue
-                    # A door's jamb: the wall goes on across the opening ahead of it, as thin
-                    # as it is here. A partition faces the space its bay opens onto, and
-                    # across it a wall that runs across its line.
-                    if _faces_an_end(obstacle, t_r, t_c, u_r, u_c, side, max_span):
-                        continue
-                    row = found_tips[k, n_found]
-                    row[0], row[1], row[2], row[3] = t_r, t_c, u_r, u_c
-                    n_r, n_c = -u_c, u_r
-                    for j, sign in ((0, -1.0), (1, 1.0)):
-                        kind, q_r, q_c = _front_partner(obstacle, t_r, t_c, u_r, u_c,
-                                                        sign * n_r, sign * n_c, length, side,
-                                                        max_span)
-                        row[4 + 3 * j], row[5 + 3 * j], row[6 + 3 * j] = kind, q_r, q_c
-                    n_found += 1
+            if valid:
+                n_found = _tips_at(obstacle, r + o_r, c + o_c, length, side, max_span,
+                                   found_tips[k], n_found)
     flat = found_tips.reshape(-1, 10)
     keep = ~np.isnan(flat[:, 0])
     return flat[keep]
