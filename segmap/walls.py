@@ -72,9 +72,9 @@ import numpy as np
 from .errors import SegmapError
 from .kernels.labels import (border_cells, distance_to_false, gaussian_smooth_nearest,
                              sobel_nearest)
-from .kernels.walls import (face_runs, larger_pieces, line_openings, nearby_groups, paint_pieces,
-                            partition_tips, partition_tips_at, piece_sides, snap_to_pieces,
-                            strongest_runs)
+from .kernels.walls import (face_runs, first_of_groups, larger_pieces, line_openings,
+                            neighbours_within, paint_pieces, partition_tips, partition_tips_at,
+                            piece_sides, snap_to_pieces, strongest_runs)
 
 
 @dataclass(frozen=True)
@@ -819,8 +819,9 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
     for _ in range(len(tips) + 16):
         across = np.concatenate([tips[tips[:, kind] == 2][:, [kind + 1, kind + 2, 2, 3]]
                                  for kind in (4, 7)])
-        gaps = np.hypot(across[:, None, 0] - tips[None, :, 0], across[:, None, 1] - tips[None, :, 1])
-        across = across[(gaps > near).all(axis=1)]
+        starts = neighbours_within(np.ascontiguousarray(across[:, :2]),
+                                   np.ascontiguousarray(tips[:, :2]), near)[0]
+        across = across[np.diff(starts) == 0]
         if not len(across):
             break
         # into the wall across, which runs back from the front
@@ -854,8 +855,8 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
 def _distinct_tips(tips, near, min_cos):
     """The partitions' tips without repeats: a tip within ``near`` cells of one before it, facing
     the same way, is that one (found from another saddle or another view of the wall's end)."""
-    return tips[nearby_groups(np.ascontiguousarray(tips[:, :2]),
-                              np.ascontiguousarray(tips[:, 2:4]), near, min_cos)[1]]
+    return tips[first_of_groups(np.ascontiguousarray(tips[:, :2]),
+                                np.ascontiguousarray(tips[:, 2:4]), near, min_cos)]
 
 
 def _in_rows(tips, near, min_cos):
@@ -874,10 +875,12 @@ def _in_rows(tips, near, min_cos):
         return i
 
     for kind in (4, 7):
-        for i in np.flatnonzero(tips[:, kind] == 2):
-            gap = np.hypot(tips[:, 0] - tips[i, kind + 1], tips[:, 1] - tips[i, kind + 2])
-            parallel = tips[:, 2:4] @ tips[i, 2:4] >= min_cos
-            for j in np.flatnonzero((gap <= near) & parallel).tolist():
-                parent[root(j)] = root(i)
+        rows = np.flatnonzero(tips[:, kind] == 2)
+        starts, found = neighbours_within(np.ascontiguousarray(tips[rows][:, kind + 1:kind + 3]),
+                                          np.ascontiguousarray(tips[:, :2]), near)
+        for i, first, last in zip(rows.tolist(), starts[:-1].tolist(), starts[1:].tolist()):
+            for j in found[first:last].tolist():
+                if tips[j, 2:4] @ tips[i, 2:4] >= min_cos:
+                    parent[root(j)] = root(i)
     rows = np.array([root(i) for i in range(n)], dtype=np.int64)
     return np.bincount(rows, minlength=n)[rows] >= 3 if n else np.zeros(0, dtype=bool)

@@ -600,3 +600,24 @@ def test_the_fronts_are_the_same_on_one_and_two_threads():
         numba.set_num_threads(threads)
     assert len(found[0]) == 8
     assert all(np.array_equal(found[0], other) for other in found)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_neighbours_within_finds_every_pair_a_full_comparison_finds(seed):
+    from segmap.kernels.walls import first_of_groups, neighbours_within
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-20, 60, (300, 2))
+    others = np.concatenate([rng.uniform(0, 40, (200, 2)), points[:50] + 0.5])
+    starts, found = neighbours_within(points, others, 3.0)
+    gaps = np.hypot(points[:, None, 0] - others[None, :, 0], points[:, None, 1] - others[None, :, 1])
+    for i in range(len(points)):
+        assert found[starts[i]:starts[i + 1]].tolist() == np.flatnonzero(gaps[i] <= 3.0).tolist()
+    # The first of each group of repeats, as a greedy pass over the points in order keeps them.
+    directions = np.where(rng.random((300, 1)) < 0.5, [[1.0, 0.0]], [[0.0, 1.0]])
+    kept = []
+    for i in range(len(points)):
+        if not any(np.hypot(*(points[i] - points[j])) <= 3.0 and directions[i] @ directions[j] >= 0.9
+                   for j in kept):
+            kept.append(i)
+    assert first_of_groups(points, directions, 3.0, 0.9).tolist() == kept

@@ -1110,35 +1110,84 @@ def front_lines(shape, fronts, half_width):
 
 
 @njit(cache=True, nogil=True)
-def nearby_groups(points, directions, near, min_cos):
-    """Points grouped greedily, in their order: each joins the first group whose first point
-    lies within ``near`` of it with a direction within the angle of ``min_cos`` of its own
-    (unit vectors; a ``min_cos`` below -1 ignores them), or starts one.
+def neighbours_within(points, others, near):
+    """For each of ``points`` (m, 2), the rows of ``others`` (k, 2) within ``near`` of it: a grid
+    of ``near``-sized buckets over ``others``, so the cost is that of the pairs found plus a
+    sort, not m times k.
 
     Returns
     -------
-    group : ndarray of int64, shape (len(points),)
-    firsts : ndarray of int64
-        The first point of each group.
+    starts : ndarray of int64, shape (m + 1,)
+    found : ndarray of int64
+        ``found[starts[i]:starts[i + 1]]`` are point i's neighbours, in increasing order.
+    """
+    m, k = points.shape[0], others.shape[0]
+    starts = np.zeros(m + 1, dtype=np.int64)
+    if k == 0 or m == 0:
+        return starts, np.zeros(0, dtype=np.int64)
+    low_r, low_c = others[:, 0].min(), others[:, 1].min()
+    rows = np.floor((others[:, 0] - low_r) / near).astype(np.int64)
+    cols = np.floor((others[:, 1] - low_c) / near).astype(np.int64)
+    span = cols.max() + 3
+    keys = (rows + 1) * span + cols + 1
+    order = np.argsort(keys, kind="mergesort")
+    sorted_keys = keys[order]
+    for write in (False, True):
+        found = np.empty(starts[m] if write else 0, dtype=np.int64)
+        for i in range(m):
+            r = int(np.floor((points[i, 0] - low_r) / near)) + 1
+            c = int(np.floor((points[i, 1] - low_c) / near)) + 1
+            at = starts[i]
+            if write:
+                first = at
+            count = 0
+            for dr in range(-1, 2):
+                if r + dr < 0:
+                    continue
+                for dc in range(-1, 2):
+                    if c + dc < 0 or c + dc >= span:
+                        continue
+                    key = (r + dr) * span + c + dc
+                    j = np.searchsorted(sorted_keys, key)
+                    while j < k and sorted_keys[j] == key:
+                        o = order[j]
+                        if np.hypot(points[i, 0] - others[o, 0],
+                                    points[i, 1] - others[o, 1]) <= near:
+                            if write:
+                                found[at] = o
+                                at += 1
+                            count += 1
+                        j += 1
+            if write:
+                found[first:at] = np.sort(found[first:at])
+            else:
+                starts[i + 1] = starts[i] + count
+    return starts, found
+
+
+@njit(cache=True, nogil=True)
+def first_of_groups(points, directions, near, min_cos):
+    """The points that no earlier kept point lies within ``near`` of with a direction within the
+    angle of ``min_cos`` of theirs (unit vectors): the first of each group of repeats, in order.
+
+    Returns
+    -------
+    ndarray of int64
+        Indices of the kept points, increasing.
     """
     n = points.shape[0]
-    group = np.empty(n, dtype=np.int64)
-    firsts = np.empty(n, dtype=np.int64)
-    count = 0
+    starts, found = neighbours_within(points, points, near)
+    kept = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        group[i] = -1
-        for g in range(count):
-            j = firsts[g]
-            if (np.hypot(points[i, 0] - points[j, 0], points[i, 1] - points[j, 1]) <= near
-                    and directions[i, 0] * directions[j, 0]
-                    + directions[i, 1] * directions[j, 1] >= min_cos):
-                group[i] = g
+        repeat = False
+        for q in range(starts[i], starts[i + 1]):
+            j = found[q]
+            if j < i and kept[j] and (directions[i, 0] * directions[j, 0]
+                                      + directions[i, 1] * directions[j, 1] >= min_cos):
+                repeat = True
                 break
-        if group[i] < 0:
-            firsts[count] = i
-            group[i] = count
-            count += 1
-    return group, firsts[:count]
+        kept[i] = not repeat
+    return np.flatnonzero(kept)
 
 
 @njit(cache=True, nogil=True)
