@@ -442,6 +442,17 @@ def _on_wall(obstacle, q_r, q_c, n_r, n_c):
 
 
 @njit(cache=True, nogil=True)
+def _saddle(cell, distance, width):
+    # A border's saddle (flat index, -1 for none) as (found, row, col, clearance); not found
+    # also where its distance knows no obstacle (a caller's distance without edges).
+    if cell < 0:
+        return False, 0, 0, 0.0
+    r, c = cell // width, cell % width
+    clearance = distance[r, c]
+    return np.isfinite(clearance), r, c, clearance
+
+
+@njit(cache=True, nogil=True)
 def _wall_end(obstacle, p_r, p_c, u_r, u_c, length, side, start=0):
     # Whether the obstacle at (p_r, p_c) is the end of a thin wall that runs on away from the
     # opening along (u_r, u_c): an obstacle at every step up to ``length`` (or a cell beside
@@ -670,12 +681,8 @@ def between_wall_ends(obstacle, distance, labels, pairs, cells, length, side):
     openings = np.full((cells.shape[0], 4), np.nan)
     reach = int(np.ceil(2.5 * length))
     for k in prange(cells.shape[0]):
-        cell = cells[k]
-        if cell < 0:
-            continue
-        r, c = cell // width, cell % width
-        clearance = distance[r, c]
-        if not np.isfinite(clearance):
+        ok, r, c, clearance = _saddle(cells[k], distance, width)
+        if not ok:
             continue  # no obstacle anywhere to end a wall (a caller's distance without edges)
         radius = clearance + 1.5
         samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
@@ -707,6 +714,16 @@ def _among(tried, count, tip):
                 and tried[i, 3] == tip[3]):
             return True
     return False
+
+
+@njit(cache=True, nogil=True)
+def _box_around(t_r, t_c, q_r, q_c, reach, height, width):
+    # The rows and columns (first and last, inclusive) of the grid within ``reach`` cells of the
+    # box of the segment from (t_r, t_c) to (q_r, q_c).
+    return (max(0, int(np.floor(min(t_r, q_r))) - reach),
+            min(height - 1, int(np.ceil(max(t_r, q_r))) + reach),
+            max(0, int(np.floor(min(t_c, q_c))) - reach),
+            min(width - 1, int(np.ceil(max(t_c, q_c))) + reach))
 
 
 @njit(cache=True, nogil=True)
@@ -747,10 +764,7 @@ def borders_onto_openings(labels, region, pairs, openings):
         else:
             continue
         reach = int(np.ceil(half)) + 1  # the square's cells lie within this of its ends
-        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
-        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
-        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
-        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        low_r, high_r, low_c, high_c = _box_around(t_r, t_c, q_r, q_c, reach, height, width)
         for i in range(low_r, high_r + 1):
             for j in range(low_c, high_c + 1):
                 label = labels[i, j]
@@ -935,12 +949,8 @@ def partition_tips(obstacle, distance, cells, length, side, max_span):
     width = obstacle.shape[1]
     found_tips = np.full((cells.shape[0], 4, 10), np.nan)
     for k in prange(cells.shape[0]):
-        cell = cells[k]
-        if cell < 0:
-            continue
-        r, c = cell // width, cell % width
-        clearance = distance[r, c]
-        if not np.isfinite(clearance):
+        ok, r, c, clearance = _saddle(cells[k], distance, width)
+        if not ok:
             continue
         radius = clearance + 1.5
         samples = max(16, int(np.ceil(4.0 * np.pi * radius)))
@@ -981,12 +991,8 @@ def across_fronts(labels, distance, pairs, cells, fronts, near):
     out = np.zeros(cells.shape[0], dtype=np.bool_)
     openings = np.full((cells.shape[0], 4), np.nan)
     for k in prange(cells.shape[0]):
-        cell = cells[k]
-        if cell < 0:
-            continue
-        r, c = cell // width, cell % width
-        clearance = distance[r, c]
-        if not np.isfinite(clearance):
+        ok, r, c, clearance = _saddle(cells[k], distance, width)
+        if not ok:
             continue
         for j in range(fronts.shape[0]):
             t_r, t_c, q_r, q_c, u_r, u_c = fronts[j]
@@ -1063,10 +1069,7 @@ def cells_beyond_fronts(region, fronts, margin):
         if n_bays == 0:
             continue
         reach = int(np.ceil(span + margin)) + 1
-        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
-        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
-        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
-        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        low_r, high_r, low_c, high_c = _box_around(t_r, t_c, q_r, q_c, reach, height, width)
         for i in range(low_r, high_r + 1):
             for jj in range(low_c, high_c + 1):
                 label = region[i, jj]
@@ -1098,10 +1101,7 @@ def front_lines(shape, fronts, half_width):
     reach = int(np.ceil(half_width)) + 1
     for j in range(fronts.shape[0]):
         t_r, t_c, q_r, q_c = fronts[j, 0], fronts[j, 1], fronts[j, 2], fronts[j, 3]
-        low_r = max(0, int(np.floor(min(t_r, q_r))) - reach)
-        high_r = min(height - 1, int(np.ceil(max(t_r, q_r))) + reach)
-        low_c = max(0, int(np.floor(min(t_c, q_c))) - reach)
-        high_c = min(width - 1, int(np.ceil(max(t_c, q_c))) + reach)
+        low_r, high_r, low_c, high_c = _box_around(t_r, t_c, q_r, q_c, reach, height, width)
         for i in range(low_r, high_r + 1):
             for k in range(low_c, high_c + 1):
                 if _segment_gap(i, k, t_r, t_c, q_r, q_c) <= half_width:
