@@ -20,7 +20,7 @@ from .meanshift import MeanShift, rerun_within, run_mean_shift
 from .params import Params
 from . import stems as stem_shapes  # its CORRIDOR, read when used (the sweeps set it)
 from .stems import narrow_stems
-from .walls import WallLinesNear, WallParams, bay_fronts
+from .walls import WallLinesNear, bay_fronts
 from .regions import (Partition, basin_image, build_regions, drop_scan_leaks, fill_free_space,
                       keep_regions_whole, label_adjacency, merge_small_regions, recount_cells,
                       refill_free_space)
@@ -344,7 +344,6 @@ def segment(grid, params=None):
         # comes on top of both images, the peak memory of a large open map.
         del basin_labels
         coarse_regions = _coarse_regions(mean_shift, partition, working.shape)
-        stems = np.zeros(working.shape, dtype=bool)
         if params.stem_ratio is not None:
             # On a working grid of the map's own cells its obstacles are the map's, whose
             # distance is at hand: a second one would add eight bytes per cell to the peak
@@ -354,6 +353,8 @@ def segment(grid, params=None):
             stems = narrow_stems(coarse_regions, working_distance, ratio=params.stem_ratio,
                                  min_cells=params.min_region_area / working.resolution ** 2)
             del working_distance
+        else:
+            stems = np.zeros(working.shape, dtype=bool)
         barrier = strips = None
         if len(fronts):
             # The stretch of corridor in front of a bay that took it gets basins of its own, as

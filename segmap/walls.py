@@ -758,6 +758,12 @@ class WallLinesNear:
         return LineSides(counts, 2).separation(0, 1) > 0
 
 
+#: Rounds of :func:`bay_fronts`' search along a row from the tips found from saddles: each finds
+#: the tips across the fronts of the last round's, so a row found from one partition alone
+#: reaches this many bays to either side (the drawn rows turned off the grid need 1 or 2).
+SPREAD_ROUNDS = 64
+
+
 def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_area,
                params=None):
     """The fronts of rows of bays: lines through the tips of partitions that stand side by side.
@@ -767,17 +773,17 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
     in a line. A person draws each bay's boundary along that line, across the opening from one
     partition's tip to the next; the mean-shift does not, where the corridor has no clearance
     maximum of its own. The partitions are found from the borders' saddles
-    (:func:`segmap.kernels.walls.partition_tips`): thin walls (free space within ``wall_end``
-    metres on both sides, as a wall's end is measured for :data:`segmap.fusion.WALL_ENDS`) that
-    end with nothing in line ahead (a door's jamb has the wall going on across its opening),
-    at least a wall segment's length long (``params.min_length``), with the next obstacle
-    across the front no farther than a wall line reaches across an opening
-    (``params.max_opening``), running back parallel to them, and part of the building's walls
-    (a piece of the obstacle larger than ``furniture_area``, not a freestanding rack or
-    pallet). A front is kept
-    where its tip
-    is one of a row of at least three whose tips find each other across their fronts: two
-    walls that end facing each other (a door's jambs) are no row. The row's outer fronts
+    (:func:`segmap.kernels.walls.partition_tips`), and from the tips across the fronts of
+    those found (:func:`segmap.kernels.walls.partition_tips_at`): thin walls (free space
+    within ``wall_end`` metres on both sides, as a wall's end is measured for
+    :data:`segmap.fusion.WALL_ENDS`) at least a wall segment's length long
+    (``params.min_length``) that face no end of a thin wall in line ahead (a door's jamb faces
+    the other jamb), with the next obstacle across the front no farther than a wall line
+    reaches across an opening (``params.max_opening``) and running back parallel to them, and
+    part of the building's walls (a piece of the obstacle larger than ``furniture_area`` or
+    reaching the map's edge, not a freestanding rack or pallet). A front is kept where its
+    tip is one of a row of at least three whose tips find each other across their fronts:
+    two walls that end facing each other (a door's jambs) are no row. The row's outer fronts
     reach its side walls.
 
     Parameters
@@ -815,9 +821,11 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
     tips = _distinct_tips(tips, near, min_cos)
     # A tip that no saddle led to (the partitions of a row off the grid are staircases, and few
     # saddles lead to their ends) is found from its neighbour across the front, and so on
-    # along the row: each round adds tips or ends.
-    for _ in range(len(tips) + 16):
-        across = np.concatenate([tips[tips[:, kind] == 2][:, [kind + 1, kind + 2, 2, 3]]
+    # along the row, from the tips each round added: a row found from one tip grows by a bay
+    # at either end a round, up to SPREAD_ROUNDS bays.
+    new = tips
+    for _ in range(SPREAD_ROUNDS):
+        across = np.concatenate([new[new[:, kind] == 2][:, [kind + 1, kind + 2, 2, 3]]
                                  for kind in (4, 7)])
         starts = neighbours_within(np.ascontiguousarray(across[:, :2]),
                                    np.ascontiguousarray(tips[:, :2]), near)[0]
@@ -832,7 +840,7 @@ def bay_fronts(walls, distance, saddle_cells, resolution, wall_end, furniture_ar
         grown = _distinct_tips(np.concatenate([tips, more]), near, min_cos)
         if len(grown) == len(tips):
             break
-        tips = grown
+        tips, new = grown, grown[len(tips):]
     in_row = _in_rows(tips, near, min_cos)
     if in_row.any():
         # Partitions are the building's walls: a freestanding obstacle no larger than a piece
