@@ -426,16 +426,18 @@ def test_a_gap_between_wall_ends_is_no_boundary_where_it_does_not_part_the_two_b
     assert not _saddle_between(cells, 52, 101, _rooms_by_rows(cells.shape, 90))
 
 
-def _bays_and_corridor(open_share):
-    # Three 3 m x 4 m bays above a 2 m corridor, each open onto it along ``open_share`` of its
-    # front: 0.1 m walls, and the rest of the front a stub on either side of each partition.
-    cells = np.full((124, 184), OCCUPIED, dtype=np.uint8)
-    cells[2:122, 2:182] = FREE
-    for k in (1, 2):
+def _bays_and_corridor(open_share, bays=3):
+    # A row of 3 m x 4 m bays (three unless told) above a 2 m corridor, each open onto it along
+    # ``open_share`` of its front: 0.1 m walls, and the rest of the front a stub on either side
+    # of each partition.
+    width = 60 * bays + 4
+    cells = np.full((124, width), OCCUPIED, dtype=np.uint8)
+    cells[2:122, 2:width - 2] = FREE
+    for k in range(1, bays):
         cells[2:82, 60 * k:60 * k + 2] = OCCUPIED
-    cells[81:83, 2:182] = OCCUPIED
+    cells[81:83, 2:width - 2] = OCCUPIED
     stub = round(60 * (1 - open_share) / 2)
-    for k in range(3):
+    for k in range(bays):
         cells[81:83, 60 * k + stub + 2:60 * (k + 1) - stub] = FREE
     return cells
 
@@ -495,20 +497,6 @@ def test_no_wall_ends_where_the_distance_knows_no_obstacle():
     assert not between.any() and np.isnan(openings).all()
 
 
-def _row_of_bays(open_share=1.0, bays=5):
-    # A row of 3 m x 4 m bays above a 2 m corridor, as _bays_and_corridor draws three.
-    width = 60 * bays + 4
-    cells = np.full((124, width), OCCUPIED, dtype=np.uint8)
-    cells[2:122, 2:width - 2] = FREE
-    for k in range(1, bays):
-        cells[2:82, 60 * k:60 * k + 2] = OCCUPIED
-    cells[81:83, 2:width - 2] = OCCUPIED
-    stub = round(60 * (1 - open_share) / 2)
-    for k in range(bays):
-        cells[81:83, 60 * k + stub + 2:60 * (k + 1) - stub] = FREE
-    return cells
-
-
 def _fronts_of(cells, seeds):
     # bay_fronts of a drawn plan (0.05 m cells), from saddles at the (row, col) ``seeds``.
     obstacle = cells == OCCUPIED
@@ -523,7 +511,7 @@ def _corridor_seeds(cells):
 
 
 def test_the_fronts_of_a_row_of_open_bays_run_from_tip_to_tip():
-    cells = _row_of_bays(1.0)
+    cells = _bays_and_corridor(1.0, bays=5)
     fronts = _fronts_of(cells, _corridor_seeds(cells))
     assert len(fronts)
     # On the line of the partitions' tips (their last row is 82), across the bays' width,
@@ -537,10 +525,10 @@ def test_the_fronts_of_a_row_of_open_bays_run_from_tip_to_tip():
 
 def test_no_fronts_without_a_row_of_partitions():
     # Two partitions are no row: a bay of its own (or a door's jambs) is left to the fusion.
-    cells = _row_of_bays(1.0, bays=3)
+    cells = _bays_and_corridor(1.0)
     assert len(_fronts_of(cells, _corridor_seeds(cells))) == 0
     # Partitions that stand free of the building's walls (racks, a pallet's outline) are none.
-    racks = _row_of_bays(1.0)
+    racks = _bays_and_corridor(1.0, bays=5)
     racks[2:20, 2:-2] = FREE
     assert len(_fronts_of(racks, _corridor_seeds(racks))) == 0
     # Doors facing each other across a corridor: each jamb has the wall going on across its
@@ -559,7 +547,7 @@ def test_no_fronts_without_a_row_of_partitions():
 
 
 def test_a_border_across_a_front_is_one_between_a_bay_and_the_corridor():
-    cells = _row_of_bays(1.0, bays=3)
+    cells = _bays_and_corridor(1.0)
     obstacle = cells == OCCUPIED
     distance = distance_to_false(~obstacle)
     fronts = np.array([[81.0, 62.0, 81.0, 120.0, 1.0, 0.0]])
@@ -574,7 +562,7 @@ def test_a_border_across_a_front_is_one_between_a_bay_and_the_corridor():
 
 
 def test_the_corridor_a_bay_took_beyond_its_front_is_cut_off():
-    cells = _row_of_bays(1.0, bays=3)
+    cells = _bays_and_corridor(1.0)
     obstacle = cells == OCCUPIED
     region = np.where(obstacle, -1, 0).astype(np.int32)
     region[:, 61:] = np.where(obstacle[:, 61:], -1, 1)   # the middle bay and the corridor below it
@@ -589,7 +577,7 @@ def test_the_corridor_a_bay_took_beyond_its_front_is_cut_off():
 def test_the_fronts_are_the_same_on_one_and_two_threads():
     import numba
 
-    cells = _row_of_bays(1.0)
+    cells = _bays_and_corridor(1.0, bays=5)
     threads = numba.get_num_threads()
     try:
         found = []
